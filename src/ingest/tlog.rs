@@ -1,0 +1,239 @@
+//! Recorded telemetry logs (.tlog): each record is an 8-byte big-endian µs timestamp
+//! followed by one MAVLink v1 or v2 frame. The records are framed here and the frame bytes
+//! handed to the mavlink crate for CRC and decoding; the crate's own `file:` transport
+//! discards the timestamps and can misread a timestamp as a frame start.
+
+use std::fs::File;
+use std::io::{self, Read};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use super::frame::{self, Framed, MAX_FRAME};
+use super::{Event, Location, Problem, Source, SourceStats, TimedMessage};
+
+const TS_LEN: usize = 8;
+const RECORD_MAX: usize = TS_LEN + MAX_FRAME;
+const BUF_SIZE: usize = 256 * 1024;
+/// How long `--follow` sleeps at the end of a growing file before looking again.
+const FOLLOW_POLL: Duration = Duration::from_millis(200);
+
+/// Streams a tlog from any reader; memory stays at one buffer whatever the file's length.
+pub struct TlogReader<R> {
+    origin: String,
+    input: R,
+    buf: Vec<u8>,
+    start: usize,
+    end: usize,
+    /// File offset of `buf[start]`.
+    offset: u64,
+    eof: bool,
+    follow: bool,
+    stats: SourceStats,
+    /// Where the current run of unreadable bytes began, while resynchronising.
+    junk_from: Option<u64>,
+    finished: bool,
+}
+
+pub type TlogSource = TlogReader<File>;
+
+impl TlogReader<File> {
+    pub fn open(path: &Path, follow: bool) -> io::Result<Self> {
+        let f = File::open(path)?;
+        Ok(TlogReader::new(display_name(path), f, follow))
+    }
+}
+
+fn display_name(path: &Path) -> String {
+    crate::text::sanitize(&PathBuf::from(path).display().to_string())
+}
+
+impl<R: Read> TlogReader<R> {
+    pub fn new(origin: String, input: R, follow: bool) -> Self {
+        TlogReader {
+            origin,
+            input,
+            buf: vec![0; BUF_SIZE],
+            start: 0,
+            end: 0,
+            offset: 0,
+            eof: false,
+            follow,
+            stats: SourceStats::default(),
+            junk_from: None,
+            finished: false,
+        }
+    }
+
+    fn available(&self) -> &[u8] {
+        &self.buf[self.start..self.end]
+    }
+
+    /// Reads until at least `want` bytes are buffered or the input is exhausted for now.
+    fn fill(&mut self, want: usize) -> io::Result<()> {
+        if self.end - self.start >= want {
+            return Ok(());
+        }
+        if self.start > 0 {
+            self.buf.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
+            self.start = 0;
+        }
+        while self.end < want {
+            match self.input.read(&mut self.buf[self.end..]) {
+                Ok(0) => {
+                    self.eof = true;
+                    return Ok(());
+                }
+                Ok(n) => {
+                    self.end += n;
+                    self.stats.bytes += n as u64;
+                    self.eof = false;
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
+    }
+
+    fn consume(&mut self, n: usize) {
+        self.start += n;
+        self.offset += n as u64;
+    }
+
+    fn problem(&self, at: u64, what: String) -> Event {
+        Event::Problem(Problem { origin: self.origin.clone(), at: Location::Byte(at), what })
+    }
+
+    /// Ends a run of junk: reports how much was skipped.
+    fn end_junk(&mut self) -> Option<Event> {
+        let from = self.junk_from.take()?;
+        let skipped = self.offset - from;
+        self.stats.skipped_bytes += skipped;
+        Some(self.problem(from, format!("skipped {skipped} bytes that are not tlog records; resynchronised at byte {}", self.offset)))
+    }
+
+    /// What the record at the current position is.
+    fn classify(&self) -> Record {
+        let avail = self.available();
+        if avail.len() <= TS_LEN {
+            return Record::Incomplete;
+        }
+        match frame::frame(&avail[TS_LEN..]) {
+            Framed::Incomplete => Record::Incomplete,
+            Framed::NotAFrame => Record::Junk,
+            Framed::Valid(f) => Record::Valid(f),
+            Framed::BadCrc { len, known, .. } => {
+                // An id this dialect does not know cannot have its CRC checked: accept its
+                // length when the next record starts where it says it ends.
+                let next = TS_LEN + len;
+                let next_is_frame = avail.len() > next + TS_LEN
+                    && matches!(avail[next + TS_LEN], frame::STX_V1 | frame::STX_V2);
+                let at_end = avail.len() == next && self.eof;
+                if !known && (next_is_frame || at_end) {
+                    Record::Unknown(len)
+                } else {
+                    Record::BadCrc
+                }
+            }
+        }
+    }
+
+    fn next_inner(&mut self) -> io::Result<Option<Event>> {
+        loop {
+            if self.finished {
+                return Ok(None);
+            }
+            self.fill(RECORD_MAX + TS_LEN + 1)?;
+            match self.classify() {
+                Record::Incomplete if !self.eof => continue,
+                Record::Incomplete => {
+                    if self.follow {
+                        std::thread::sleep(FOLLOW_POLL);
+                        if crate::stop_requested() {
+                            self.finished = true;
+                        }
+                        continue;
+                    }
+                    if let Some(ev) = self.end_junk() {
+                        return Ok(Some(ev));
+                    }
+                    let left = self.available().len();
+                    self.finished = true;
+                    if left > 0 {
+                        let at = self.offset;
+                        self.consume(left);
+                        self.stats.skipped_bytes += left as u64;
+                        return Ok(Some(self.problem(at, format!("truncated last record: {left} bytes at the end of the file are not a whole record"))));
+                    }
+                    return Ok(None);
+                }
+                Record::Valid(f) => {
+                    if let Some(ev) = self.end_junk() {
+                        return Ok(Some(ev));
+                    }
+                    let avail = self.available();
+                    let recv_us = u64::from_be_bytes(avail[..TS_LEN].try_into().unwrap_or([0; 8]));
+                    let decoded = frame::decode(&avail[TS_LEN..], &f);
+                    let at = self.offset;
+                    self.consume(TS_LEN + f.len);
+                    self.stats.frames += 1;
+                    match decoded {
+                        Ok(msg) => {
+                            return Ok(Some(Event::Message(TimedMessage { recv_us, sysid: f.sysid, compid: f.compid, msg })));
+                        }
+                        Err(e) => {
+                            self.stats.undecodable += 1;
+                            return Ok(Some(self.problem(at, format!("message id {} has a valid CRC but does not decode: {e}", f.msgid))));
+                        }
+                    }
+                }
+                Record::Unknown(len) if self.junk_from.is_none() => {
+                    if let Some(ev) = self.end_junk() {
+                        return Ok(Some(ev));
+                    }
+                    self.consume(TS_LEN + len);
+                    self.stats.frames += 1;
+                    self.stats.unknown += 1;
+                }
+                Record::Unknown(_) | Record::BadCrc | Record::Junk => {
+                    if self.junk_from.is_none() {
+                        if matches!(self.classify(), Record::BadCrc) {
+                            self.stats.bad_crc += 1;
+                        }
+                        self.junk_from = Some(self.offset);
+                    }
+                    self.consume(1);
+                }
+            }
+        }
+    }
+}
+
+enum Record {
+    Incomplete,
+    Junk,
+    BadCrc,
+    Unknown(usize),
+    Valid(frame::RawFrame),
+}
+
+impl<R: Read + Send> Source for TlogReader<R> {
+    fn next_event(&mut self) -> Option<Event> {
+        match self.next_inner() {
+            Ok(ev) => ev,
+            Err(e) => {
+                self.finished = true;
+                Some(self.problem(self.offset, format!("read error: {e}")))
+            }
+        }
+    }
+
+    fn describe(&self) -> String {
+        self.origin.clone()
+    }
+
+    fn stats(&self) -> SourceStats {
+        self.stats.clone()
+    }
+}

@@ -1,0 +1,177 @@
+//! Online mission-phase tracking: each row's phase is decided from that row and the
+//! tracker's memory of earlier rows, never from later ones, so the same code runs on a
+//! live link.
+//!
+//! Transitions (checked in this order on every row):
+//!
+//! | from | to | when |
+//! |---|---|---|
+//! | any | INITIALISATION | disarmed (or armed state unknown and never armed) |
+//! | INITIALISATION | TAKEOFF | armed |
+//! | TAKEOFF, ON MISSION, MANUAL | LANDING | mode LAND |
+//! | TAKEOFF, ON MISSION, MANUAL | RETURN TO ORIGIN | mode RTL / SMART_RTL / AUTO_RTL |
+//! | TAKEOFF | ON MISSION | AUTO, and the takeoff item is done: `MISSION_ITEM_REACHED` of the first item, or the current item moved past it |
+//! | TAKEOFF | MANUAL | not AUTO, above 1 m and no longer climbing (\|climb\| < 0.3 m/s for 2 rows) |
+//! | ON MISSION | RETURN TO ORIGIN | the current item is the mission's last (`MISSION_CURRENT` seq = total) after the one before it was reached |
+//! | ON MISSION | MANUAL | left AUTO for a mode that is not RTL or LAND |
+//! | MANUAL | ON MISSION | AUTO again, after takeoff |
+//! | RETURN TO ORIGIN | LANDING | the final descent starts: descending faster than 0.3 m/s within 10 m of home (anywhere when home is unknown) |
+//! | RETURN TO ORIGIN | MANUAL | left RTL/AUTO for a mode that is not LAND |
+//!
+//! LANDING lasts until disarm. A crash leaves the mission's phase standing (mode and
+//! mission do not change) until the vehicle is disarmed.
+
+use crate::telemetry::{Field, Phase, Row};
+
+const DESCENT_RATE: f64 = 0.3;
+const HOME_RADIUS_M: f64 = 10.0;
+const LEVEL_CLIMB: f64 = 0.3;
+const AIRBORNE_ALT_M: f64 = 1.0;
+
+#[derive(Debug, Default)]
+pub struct PhaseTracker {
+    phase: Option<Phase>,
+    armed: bool,
+    mode: Option<String>,
+    /// Mission item current when the vehicle armed (the takeoff item follows it).
+    first_item: Option<f64>,
+    level_rows: u32,
+    takeoff_done: bool,
+}
+
+fn is_return_mode(mode: &str) -> bool {
+    matches!(mode, "RTL" | "SMART_RTL" | "AUTO_RTL" | "QRTL")
+}
+
+fn is_land_mode(mode: &str) -> bool {
+    matches!(mode, "LAND" | "QLAND" | "SURFACE")
+}
+
+impl PhaseTracker {
+    pub fn new() -> PhaseTracker {
+        PhaseTracker::default()
+    }
+
+    pub fn current(&self) -> Option<Phase> {
+        self.phase
+    }
+
+    /// Decides the row's phase and writes it into the row.
+    pub fn update(&mut self, row: &mut Row) -> Phase {
+        if row.phase_given {
+            self.phase = Some(row.phase);
+            return row.phase;
+        }
+        if let Some(a) = row.armed {
+            self.armed = a;
+        }
+        if let Some(m) = &row.mode {
+            self.mode = Some(m.clone());
+        }
+        let phase = self.next_phase(row);
+        self.phase = Some(phase);
+        row.phase = phase;
+        phase
+    }
+
+    fn next_phase(&mut self, row: &Row) -> Phase {
+        use Phase::*;
+        if !self.armed {
+            self.first_item = None;
+            self.takeoff_done = false;
+            self.level_rows = 0;
+            return Initialisation;
+        }
+        let mode = self.mode.clone().unwrap_or_default();
+        let auto = mode == "AUTO";
+        let prev = self.phase.unwrap_or(Initialisation);
+        let seq = row.get(Field::MissionSeq);
+        if prev == Initialisation {
+            self.first_item = seq;
+            return Takeoff;
+        }
+        if matches!(prev, Takeoff | OnMission | Manual) {
+            if is_land_mode(&mode) {
+                return Landing;
+            }
+            if is_return_mode(&mode) {
+                return ReturnToOrigin;
+            }
+        }
+        match prev {
+            Initialisation => Takeoff,
+            Takeoff => {
+                if auto && self.takeoff_item_done(row) {
+                    self.takeoff_done = true;
+                    return OnMission;
+                }
+                if !auto && self.levelled(row) {
+                    self.takeoff_done = true;
+                    return Manual;
+                }
+                Takeoff
+            }
+            OnMission => {
+                if !auto {
+                    return Manual;
+                }
+                if on_last_item(row) {
+                    return ReturnToOrigin;
+                }
+                OnMission
+            }
+            Manual => {
+                if auto && self.takeoff_done {
+                    return if on_last_item(row) { ReturnToOrigin } else { OnMission };
+                }
+                Manual
+            }
+            ReturnToOrigin => {
+                if is_land_mode(&mode) || final_descent(row) {
+                    return Landing;
+                }
+                if !auto && !is_return_mode(&mode) {
+                    return Manual;
+                }
+                ReturnToOrigin
+            }
+            Landing => Landing,
+        }
+    }
+
+    fn takeoff_item_done(&self, row: &Row) -> bool {
+        // The takeoff item is the first one after the item current at arming (0 is home).
+        let takeoff_item = self.first_item.map_or(1.0, |f| f.max(1.0));
+        let reached = row.get(Field::MissionReached).is_some_and(|r| r >= takeoff_item);
+        let moved_on = row.get(Field::MissionSeq).is_some_and(|s| s > takeoff_item);
+        reached || moved_on
+    }
+
+    fn levelled(&mut self, row: &Row) -> bool {
+        let alt = row.get(Field::RelativeAlt).unwrap_or(0.0);
+        let climb = row.get(Field::Climb).or_else(|| row.get(Field::Vz).map(|v| -v));
+        if alt > AIRBORNE_ALT_M && climb.is_some_and(|c| c.abs() < LEVEL_CLIMB) {
+            self.level_rows += 1;
+        } else {
+            self.level_rows = 0;
+        }
+        self.level_rows >= 2
+    }
+}
+
+fn on_last_item(row: &Row) -> bool {
+    match (row.get(Field::MissionSeq), row.get(Field::MissionTotal)) {
+        (Some(seq), Some(total)) if total > 1.0 => seq >= total,
+        _ => false,
+    }
+}
+
+fn final_descent(row: &Row) -> bool {
+    let descending = row
+        .get(Field::Climb)
+        .map(|c| c < -DESCENT_RATE)
+        .or_else(|| row.get(Field::Vz).map(|vz| vz > DESCENT_RATE))
+        .unwrap_or(false);
+    let near_home = row.get(Field::HomeDist).is_none_or(|d| d < HOME_RADIUS_M);
+    descending && near_home
+}

@@ -1,0 +1,404 @@
+//! Which message fills which field: the one table for every input format, and the small
+//! adapters that read values out of MAVLink messages (and DataFlash records) by the names
+//! the table uses.
+
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
+use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
+
+use super::field::Field;
+
+/// The input formats the table covers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Format {
+    Mavlink,
+    DataFlash,
+}
+
+/// One line of the table: `message.key × scale` becomes `field`.
+#[derive(Debug, Clone, Copy)]
+pub struct Binding {
+    pub format: Format,
+    pub message: &'static str,
+    pub key: &'static str,
+    pub field: Field,
+    pub scale: f64,
+}
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+const E7: f64 = 1e-7;
+const MILLI: f64 = 1e-3;
+const CENTI: f64 = 1e-2;
+/// ArduPilot sends RAW_IMU and SCALED_IMUn accelerations in milli-g.
+const MILLI_G: f64 = 9.806_65e-3;
+
+macro_rules! table {
+    ($( $fmt:ident $msg:literal . $key:literal => $field:ident * $scale:expr; )*) => {
+        /// The mapping table.
+        pub const BINDINGS: &[Binding] = &[
+            $( Binding { format: Format::$fmt, message: $msg, key: $key, field: Field::$field, scale: $scale }, )*
+        ];
+    };
+}
+
+table! {
+    Mavlink "ATTITUDE"."roll" => Roll * 1.0;
+    Mavlink "ATTITUDE"."pitch" => Pitch * 1.0;
+    Mavlink "ATTITUDE"."yaw" => Yaw * 1.0;
+    Mavlink "ATTITUDE"."rollspeed" => RollSpeed * 1.0;
+    Mavlink "ATTITUDE"."pitchspeed" => PitchSpeed * 1.0;
+    Mavlink "ATTITUDE"."yawspeed" => YawSpeed * 1.0;
+    Mavlink "GLOBAL_POSITION_INT"."lat" => Lat * E7;
+    Mavlink "GLOBAL_POSITION_INT"."lon" => Lon * E7;
+    Mavlink "GLOBAL_POSITION_INT"."alt" => AltMsl * MILLI;
+    Mavlink "GLOBAL_POSITION_INT"."relative_alt" => RelativeAlt * MILLI;
+    Mavlink "GLOBAL_POSITION_INT"."vx" => Vx * CENTI;
+    Mavlink "GLOBAL_POSITION_INT"."vy" => Vy * CENTI;
+    Mavlink "GLOBAL_POSITION_INT"."vz" => Vz * CENTI;
+    Mavlink "NAV_CONTROLLER_OUTPUT"."nav_roll" => NavRoll * DEG;
+    Mavlink "NAV_CONTROLLER_OUTPUT"."nav_pitch" => NavPitch * DEG;
+    Mavlink "NAV_CONTROLLER_OUTPUT"."nav_bearing" => NavBearing * 1.0;
+    Mavlink "NAV_CONTROLLER_OUTPUT"."target_bearing" => TargetBearing * 1.0;
+    Mavlink "NAV_CONTROLLER_OUTPUT"."wp_dist" => WpDist * 1.0;
+    Mavlink "NAV_CONTROLLER_OUTPUT"."alt_error" => AltError * 1.0;
+    Mavlink "NAV_CONTROLLER_OUTPUT"."xtrack_error" => XtrackError * 1.0;
+    Mavlink "RC_CHANNELS"."chan1_raw" => Chan1Raw * 1.0;
+    Mavlink "RC_CHANNELS"."chan2_raw" => Chan2Raw * 1.0;
+    Mavlink "RC_CHANNELS"."chan3_raw" => Chan3Raw * 1.0;
+    Mavlink "RC_CHANNELS"."chan4_raw" => Chan4Raw * 1.0;
+    Mavlink "VFR_HUD"."airspeed" => Airspeed * 1.0;
+    Mavlink "VFR_HUD"."groundspeed" => Groundspeed * 1.0;
+    Mavlink "VFR_HUD"."throttle" => Throttle * 1.0;
+    Mavlink "VFR_HUD"."climb" => Climb * 1.0;
+    Mavlink "VFR_HUD"."heading" => Heading * 1.0;
+    Mavlink "GPS_RAW_INT"."satellites_visible" => SatellitesVisible * 1.0;
+    Mavlink "GPS_RAW_INT"."fix_type" => FixType * 1.0;
+    Mavlink "GPS_RAW_INT"."eph" => GpsEph * CENTI;
+    Mavlink "GPS_RAW_INT"."lat" => GpsLat * E7;
+    Mavlink "GPS_RAW_INT"."lon" => GpsLon * E7;
+    Mavlink "SYS_STATUS"."voltage_battery" => BatteryVoltage * MILLI;
+    Mavlink "SYS_STATUS"."current_battery" => BatteryCurrent * CENTI;
+    Mavlink "SYS_STATUS"."battery_remaining" => BatteryRemaining * 1.0;
+    Mavlink "SYS_STATUS"."gyro_present" => GyroPresent * 1.0;
+    Mavlink "SYS_STATUS"."gyro_enabled" => GyroEnabled * 1.0;
+    Mavlink "SYS_STATUS"."gyro_healthy" => GyroHealthy * 1.0;
+    Mavlink "SYS_STATUS"."accel_present" => AccelPresent * 1.0;
+    Mavlink "SYS_STATUS"."accel_enabled" => AccelEnabled * 1.0;
+    Mavlink "SYS_STATUS"."accel_healthy" => AccelHealthy * 1.0;
+    Mavlink "SYS_STATUS"."mag_present" => MagPresent * 1.0;
+    Mavlink "SYS_STATUS"."mag_enabled" => MagEnabled * 1.0;
+    Mavlink "SYS_STATUS"."mag_healthy" => MagHealthy * 1.0;
+    Mavlink "SYS_STATUS"."baro_present" => BaroPresent * 1.0;
+    Mavlink "SYS_STATUS"."baro_enabled" => BaroEnabled * 1.0;
+    Mavlink "SYS_STATUS"."baro_healthy" => BaroHealthy * 1.0;
+    Mavlink "SYS_STATUS"."gps_present" => GpsPresent * 1.0;
+    Mavlink "SYS_STATUS"."gps_enabled" => GpsEnabled * 1.0;
+    Mavlink "SYS_STATUS"."gps_healthy" => GpsHealthy * 1.0;
+    Mavlink "VIBRATION"."vibration_x" => VibrationX * 1.0;
+    Mavlink "VIBRATION"."vibration_y" => VibrationY * 1.0;
+    Mavlink "VIBRATION"."vibration_z" => VibrationZ * 1.0;
+    Mavlink "VIBRATION"."clipping_0" => Clipping0 * 1.0;
+    Mavlink "VIBRATION"."clipping_1" => Clipping1 * 1.0;
+    Mavlink "VIBRATION"."clipping_2" => Clipping2 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo1_raw" => Servo1 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo2_raw" => Servo2 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo3_raw" => Servo3 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo4_raw" => Servo4 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo5_raw" => Servo5 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo6_raw" => Servo6 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo7_raw" => Servo7 * 1.0;
+    Mavlink "SERVO_OUTPUT_RAW"."servo8_raw" => Servo8 * 1.0;
+    Mavlink "SCALED_PRESSURE"."press_abs" => PressAbs * 1.0;
+    Mavlink "SCALED_PRESSURE"."temperature" => BaroTemp * CENTI;
+    Mavlink "SCALED_PRESSURE2"."press_abs" => PressAbs2 * 1.0;
+    Mavlink "RAW_IMU"."xacc" => Accel0X * MILLI_G;
+    Mavlink "RAW_IMU"."yacc" => Accel0Y * MILLI_G;
+    Mavlink "RAW_IMU"."zacc" => Accel0Z * MILLI_G;
+    Mavlink "RAW_IMU"."xgyro" => Gyro0X * MILLI;
+    Mavlink "RAW_IMU"."ygyro" => Gyro0Y * MILLI;
+    Mavlink "RAW_IMU"."zgyro" => Gyro0Z * MILLI;
+    Mavlink "SCALED_IMU2"."xacc" => Accel1X * MILLI_G;
+    Mavlink "SCALED_IMU2"."yacc" => Accel1Y * MILLI_G;
+    Mavlink "SCALED_IMU2"."zacc" => Accel1Z * MILLI_G;
+    Mavlink "SCALED_IMU2"."xgyro" => Gyro1X * MILLI;
+    Mavlink "SCALED_IMU2"."ygyro" => Gyro1Y * MILLI;
+    Mavlink "SCALED_IMU2"."zgyro" => Gyro1Z * MILLI;
+    Mavlink "SCALED_IMU3"."xacc" => Accel2X * MILLI_G;
+    Mavlink "SCALED_IMU3"."yacc" => Accel2Y * MILLI_G;
+    Mavlink "SCALED_IMU3"."zacc" => Accel2Z * MILLI_G;
+    Mavlink "SCALED_IMU3"."xgyro" => Gyro2X * MILLI;
+    Mavlink "SCALED_IMU3"."ygyro" => Gyro2Y * MILLI;
+    Mavlink "SCALED_IMU3"."zgyro" => Gyro2Z * MILLI;
+    Mavlink "EKF_STATUS_REPORT"."flags" => EkfFlags * 1.0;
+    Mavlink "EKF_STATUS_REPORT"."velocity_variance" => EkfVelVariance * 1.0;
+    Mavlink "EKF_STATUS_REPORT"."pos_horiz_variance" => EkfPosHorizVariance * 1.0;
+    Mavlink "EKF_STATUS_REPORT"."pos_vert_variance" => EkfPosVertVariance * 1.0;
+    Mavlink "EKF_STATUS_REPORT"."compass_variance" => EkfCompassVariance * 1.0;
+    Mavlink "EKF_STATUS_REPORT"."terrain_alt_variance" => EkfTerrainVariance * 1.0;
+    Mavlink "AHRS2"."roll" => Ahrs2Roll * 1.0;
+    Mavlink "AHRS2"."pitch" => Ahrs2Pitch * 1.0;
+    Mavlink "AHRS2"."altitude" => Ahrs2Alt * 1.0;
+    Mavlink "WIND"."speed" => WindSpeed * 1.0;
+    Mavlink "WIND"."direction" => WindDirection * 1.0;
+    Mavlink "HOME_POSITION"."latitude" => HomeLat * E7;
+    Mavlink "HOME_POSITION"."longitude" => HomeLon * E7;
+    Mavlink "HOME_POSITION"."altitude" => HomeAlt * MILLI;
+    Mavlink "MISSION_CURRENT"."seq" => MissionSeq * 1.0;
+    Mavlink "MISSION_CURRENT"."total" => MissionTotal * 1.0;
+    Mavlink "MISSION_ITEM_REACHED"."seq" => MissionReached * 1.0;
+}
+
+type Lookup = HashMap<(Format, &'static str), Vec<(&'static str, Field, f64)>>;
+
+fn lookup() -> &'static Lookup {
+    static LOOKUP: OnceLock<Lookup> = OnceLock::new();
+    LOOKUP.get_or_init(|| {
+        let mut map: Lookup = HashMap::new();
+        for b in BINDINGS {
+            map.entry((b.format, b.message)).or_default().push((b.key, b.field, b.scale));
+        }
+        map
+    })
+}
+
+/// The bindings of one message, resolved once per message type by the caller.
+pub fn bindings_for(format: Format, message: &'static str) -> Option<&'static [(&'static str, Field, f64)]> {
+    lookup().get(&(format, message)).map(Vec::as_slice)
+}
+
+/// Applies the table to one message whose values are read by `visit`.
+pub fn map_values(
+    format: Format,
+    message: &'static str,
+    visit: impl FnOnce(&mut dyn FnMut(&'static str, f64)),
+    out: &mut impl FnMut(Field, f64),
+) {
+    let Some(bindings) = bindings_for(format, message) else {
+        return;
+    };
+    visit(&mut |key, value| {
+        for &(k, field, scale) in bindings {
+            if k == key {
+                out(field, value * scale);
+            }
+        }
+    });
+}
+
+fn bit(set: bool) -> f64 {
+    if set { 1.0 } else { 0.0 }
+}
+
+/// Reads the values of the MAVLink messages the table names, by their MAVLink field names.
+pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) {
+    use MavMessage as M;
+    match msg {
+        M::ATTITUDE(m) => {
+            emit("roll", m.roll as f64);
+            emit("pitch", m.pitch as f64);
+            emit("yaw", m.yaw as f64);
+            emit("rollspeed", m.rollspeed as f64);
+            emit("pitchspeed", m.pitchspeed as f64);
+            emit("yawspeed", m.yawspeed as f64);
+        }
+        M::GLOBAL_POSITION_INT(m) => {
+            emit("lat", m.lat as f64);
+            emit("lon", m.lon as f64);
+            emit("alt", m.alt as f64);
+            emit("relative_alt", m.relative_alt as f64);
+            emit("vx", m.vx as f64);
+            emit("vy", m.vy as f64);
+            emit("vz", m.vz as f64);
+        }
+        M::NAV_CONTROLLER_OUTPUT(m) => {
+            emit("nav_roll", m.nav_roll as f64);
+            emit("nav_pitch", m.nav_pitch as f64);
+            emit("nav_bearing", m.nav_bearing as f64);
+            emit("target_bearing", m.target_bearing as f64);
+            emit("wp_dist", m.wp_dist as f64);
+            emit("alt_error", m.alt_error as f64);
+            emit("xtrack_error", m.xtrack_error as f64);
+        }
+        M::RC_CHANNELS(m) => {
+            emit("chan1_raw", m.chan1_raw as f64);
+            emit("chan2_raw", m.chan2_raw as f64);
+            emit("chan3_raw", m.chan3_raw as f64);
+            emit("chan4_raw", m.chan4_raw as f64);
+        }
+        M::VFR_HUD(m) => {
+            emit("airspeed", m.airspeed as f64);
+            emit("groundspeed", m.groundspeed as f64);
+            emit("throttle", m.throttle as f64);
+            emit("climb", m.climb as f64);
+            emit("heading", m.heading as f64);
+        }
+        M::GPS_RAW_INT(m) => {
+            emit("satellites_visible", m.satellites_visible as f64);
+            emit("fix_type", m.fix_type as u32 as f64);
+            if m.eph != u16::MAX {
+                emit("eph", m.eph as f64);
+            }
+            emit("lat", m.lat as f64);
+            emit("lon", m.lon as f64);
+        }
+        M::SYS_STATUS(m) => {
+            use apm::MavSysStatusSensor as S;
+            if m.voltage_battery != u16::MAX {
+                emit("voltage_battery", m.voltage_battery as f64);
+            }
+            if m.current_battery != -1 {
+                emit("current_battery", m.current_battery as f64);
+            }
+            if m.battery_remaining != -1 {
+                emit("battery_remaining", m.battery_remaining as f64);
+            }
+            let sets = [
+                (m.onboard_control_sensors_present, ["gyro_present", "accel_present", "mag_present", "baro_present", "gps_present"]),
+                (m.onboard_control_sensors_enabled, ["gyro_enabled", "accel_enabled", "mag_enabled", "baro_enabled", "gps_enabled"]),
+                (m.onboard_control_sensors_health, ["gyro_healthy", "accel_healthy", "mag_healthy", "baro_healthy", "gps_healthy"]),
+            ];
+            let sensors = [
+                S::MAV_SYS_STATUS_SENSOR_3D_GYRO,
+                S::MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+                S::MAV_SYS_STATUS_SENSOR_3D_MAG,
+                S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+                S::MAV_SYS_STATUS_SENSOR_GPS,
+            ];
+            for (set, keys) in sets {
+                for (sensor, key) in sensors.iter().zip(keys) {
+                    emit(key, bit(set.contains(*sensor)));
+                }
+            }
+        }
+        M::VIBRATION(m) => {
+            emit("vibration_x", m.vibration_x as f64);
+            emit("vibration_y", m.vibration_y as f64);
+            emit("vibration_z", m.vibration_z as f64);
+            emit("clipping_0", m.clipping_0 as f64);
+            emit("clipping_1", m.clipping_1 as f64);
+            emit("clipping_2", m.clipping_2 as f64);
+        }
+        M::SERVO_OUTPUT_RAW(m) if m.port == 0 => {
+            emit("servo1_raw", m.servo1_raw as f64);
+            emit("servo2_raw", m.servo2_raw as f64);
+            emit("servo3_raw", m.servo3_raw as f64);
+            emit("servo4_raw", m.servo4_raw as f64);
+            emit("servo5_raw", m.servo5_raw as f64);
+            emit("servo6_raw", m.servo6_raw as f64);
+            emit("servo7_raw", m.servo7_raw as f64);
+            emit("servo8_raw", m.servo8_raw as f64);
+        }
+        M::SCALED_PRESSURE(m) => {
+            emit("press_abs", m.press_abs as f64);
+            emit("temperature", m.temperature as f64);
+        }
+        M::SCALED_PRESSURE2(m) => emit("press_abs", m.press_abs as f64),
+        M::RAW_IMU(m) => imu(emit, m.xacc, m.yacc, m.zacc, m.xgyro, m.ygyro, m.zgyro),
+        M::SCALED_IMU2(m) => imu(emit, m.xacc, m.yacc, m.zacc, m.xgyro, m.ygyro, m.zgyro),
+        M::SCALED_IMU3(m) => imu(emit, m.xacc, m.yacc, m.zacc, m.xgyro, m.ygyro, m.zgyro),
+        M::EKF_STATUS_REPORT(m) => {
+            emit("flags", m.flags.bits() as f64);
+            emit("velocity_variance", m.velocity_variance as f64);
+            emit("pos_horiz_variance", m.pos_horiz_variance as f64);
+            emit("pos_vert_variance", m.pos_vert_variance as f64);
+            emit("compass_variance", m.compass_variance as f64);
+            emit("terrain_alt_variance", m.terrain_alt_variance as f64);
+        }
+        M::AHRS2(m) => {
+            emit("roll", m.roll as f64);
+            emit("pitch", m.pitch as f64);
+            emit("altitude", m.altitude as f64);
+        }
+        M::WIND(m) => {
+            emit("speed", m.speed as f64);
+            emit("direction", m.direction as f64);
+        }
+        M::HOME_POSITION(m) => {
+            emit("latitude", m.latitude as f64);
+            emit("longitude", m.longitude as f64);
+            emit("altitude", m.altitude as f64);
+        }
+        M::MISSION_CURRENT(m) => {
+            emit("seq", m.seq as f64);
+            if m.total != u16::MAX {
+                emit("total", m.total as f64);
+            }
+        }
+        M::MISSION_ITEM_REACHED(m) => emit("seq", m.seq as f64),
+        _ => {}
+    }
+}
+
+fn imu(emit: &mut dyn FnMut(&'static str, f64), ax: i16, ay: i16, az: i16, gx: i16, gy: i16, gz: i16) {
+    emit("xacc", ax as f64);
+    emit("yacc", ay as f64);
+    emit("zacc", az as f64);
+    emit("xgyro", gx as f64);
+    emit("ygyro", gy as f64);
+    emit("zgyro", gz as f64);
+}
+
+/// The vehicle's own clock carried by a message, in ms since boot, where it has one that
+/// ArduPilot fills from the boot clock.
+pub fn mavlink_boot_ms(msg: &MavMessage) -> Option<u32> {
+    use MavMessage as M;
+    match msg {
+        M::ATTITUDE(m) => Some(m.time_boot_ms),
+        M::GLOBAL_POSITION_INT(m) => Some(m.time_boot_ms),
+        M::RC_CHANNELS(m) => Some(m.time_boot_ms),
+        M::SCALED_IMU2(m) => Some(m.time_boot_ms),
+        M::SCALED_IMU3(m) => Some(m.time_boot_ms),
+        M::SCALED_PRESSURE(m) => Some(m.time_boot_ms),
+        M::SCALED_PRESSURE2(m) => Some(m.time_boot_ms),
+        M::SYSTEM_TIME(m) => Some(m.time_boot_ms),
+        M::LOCAL_POSITION_NED(m) => Some(m.time_boot_ms),
+        _ => None,
+    }
+}
+
+/// The flight mode's name for a vehicle type, from the dialect's mode enums.
+pub fn mode_name(vehicle: apm::MavType, custom_mode: u32) -> String {
+    use apm::MavType as T;
+    use num_traits::FromPrimitive;
+    let named = match vehicle {
+        T::MAV_TYPE_FIXED_WING => apm::PlaneMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
+        T::MAV_TYPE_GROUND_ROVER | T::MAV_TYPE_SURFACE_BOAT => apm::RoverMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
+        T::MAV_TYPE_SUBMARINE => apm::SubMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
+        _ => apm::CopterMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
+    };
+    match named {
+        Some(n) => n
+            .trim_start_matches("COPTER_MODE_")
+            .trim_start_matches("PLANE_MODE_")
+            .trim_start_matches("ROVER_MODE_")
+            .trim_start_matches("SUB_MODE_")
+            .to_string(),
+        None => format!("MODE_{custom_mode}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_mavlink_binding_is_emitted_by_the_visitor() {
+        // A binding whose key the visitor never emits would silently leave a field empty.
+        for b in BINDINGS.iter().filter(|b| b.format == Format::Mavlink) {
+            let id = <MavMessage as mavlink::Message>::message_id_from_name(b.message)
+                .unwrap_or_else(|| panic!("{} is not a MAVLink message", b.message));
+            let msg = <MavMessage as mavlink::Message>::default_message_from_id(id).expect("default message");
+            let mut seen = false;
+            visit_mavlink(&msg, &mut |k, _| seen |= k == b.key);
+            assert!(seen, "{}.{} is never emitted", b.message, b.key);
+        }
+    }
+
+    #[test]
+    fn copter_modes_have_plain_names() {
+        assert_eq!(mode_name(apm::MavType::MAV_TYPE_QUADROTOR, 3), "AUTO");
+        assert_eq!(mode_name(apm::MavType::MAV_TYPE_QUADROTOR, 6), "RTL");
+        assert_eq!(mode_name(apm::MavType::MAV_TYPE_QUADROTOR, 999), "MODE_999");
+    }
+}

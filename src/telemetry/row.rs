@@ -1,0 +1,161 @@
+//! The canonical row: the contract between every stage of radd.
+
+use serde::{Deserialize, Serialize};
+
+use super::field::{FIELDS, Field};
+
+/// Mission phase, derived online by [`crate::phase::PhaseTracker`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Phase {
+    #[serde(rename = "INITIALISATION")]
+    Initialisation,
+    #[serde(rename = "TAKEOFF")]
+    Takeoff,
+    #[serde(rename = "ON MISSION")]
+    OnMission,
+    #[serde(rename = "RETURN TO ORIGIN")]
+    ReturnToOrigin,
+    #[serde(rename = "LANDING")]
+    Landing,
+    /// Flying, but not an autonomous mission: GUIDED targets, LOITER, stick modes.
+    #[serde(rename = "MANUAL")]
+    Manual,
+}
+
+impl Phase {
+    pub const ALL: [Phase; 6] = [
+        Phase::Initialisation,
+        Phase::Takeoff,
+        Phase::OnMission,
+        Phase::ReturnToOrigin,
+        Phase::Landing,
+        Phase::Manual,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Initialisation => "INITIALISATION",
+            Phase::Takeoff => "TAKEOFF",
+            Phase::OnMission => "ON MISSION",
+            Phase::ReturnToOrigin => "RETURN TO ORIGIN",
+            Phase::Landing => "LANDING",
+            Phase::Manual => "MANUAL",
+        }
+    }
+
+    /// Parses a phase name, accepting the paper's older `STABILISE` label and
+    /// underscores or hyphens for spaces.
+    pub fn from_name(s: &str) -> Option<Phase> {
+        let norm: String = s
+            .trim()
+            .chars()
+            .map(|c| if c == '_' || c == '-' { ' ' } else { c.to_ascii_uppercase() })
+            .collect();
+        match norm.as_str() {
+            "INITIALISATION" | "INITIALIZATION" | "STABILISE" | "STABILIZE" => Some(Phase::Initialisation),
+            "TAKEOFF" => Some(Phase::Takeoff),
+            "ON MISSION" => Some(Phase::OnMission),
+            "RETURN TO ORIGIN" => Some(Phase::ReturnToOrigin),
+            "LANDING" => Some(Phase::Landing),
+            "MANUAL" | "UNKNOWN" => Some(Phase::Manual),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A text message from the vehicle (STATUSTEXT, DataFlash MSG/EV/ERR), already stripped
+/// of control characters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TextEvent {
+    /// Vehicle time, seconds.
+    pub t: f64,
+    /// MAVLink severity 0 (emergency) … 7 (debug).
+    pub severity: u8,
+    pub text: String,
+}
+
+/// A request and the time its response took (or has been waiting, when none came).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Latency {
+    /// What was asked, e.g. `COMMAND_LONG:MAV_CMD_NAV_TAKEOFF` or `SET_MODE:RTL`.
+    pub request: String,
+    /// What answers it, e.g. `COMMAND_ACK` or `HEARTBEAT`.
+    pub response: String,
+    pub seconds: f64,
+    /// False while the request is still waiting: `seconds` is then its age.
+    pub answered: bool,
+}
+
+/// The longest silence of one message type that ended in, or is still open at the end
+/// of, this row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MessageGap {
+    pub message: String,
+    pub seconds: f64,
+}
+
+/// One fixed-rate row of telemetry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Start of the row's bucket on the vehicle's clock (seconds since boot, kept
+    /// increasing across reboots).
+    pub t: f64,
+    /// Receiver's clock (Unix seconds) when the row's last message arrived.
+    pub recv_t: f64,
+    /// Numeric fields, indexed by [`Field::index`]; NaN where the source had no sample.
+    pub values: Box<[f64; Field::COUNT]>,
+    /// Flight mode name of the autopilot's own HEARTBEAT (last in the bucket).
+    pub mode: Option<String>,
+    pub armed: Option<bool>,
+    pub phase: Phase,
+    /// The input already said the phase (the paper's CSV `PHASE` column): the tracker
+    /// keeps it instead of deriving one.
+    pub phase_given: bool,
+    /// STATUSTEXT and similar messages that arrived in this bucket.
+    pub events: Vec<TextEvent>,
+    pub latencies: Vec<Latency>,
+    pub gaps: Vec<MessageGap>,
+    /// True when the link dropped (or data was lost) between the previous row and this one.
+    pub gap_before: bool,
+}
+
+impl Row {
+    pub fn empty(t: f64) -> Row {
+        Row {
+            t,
+            recv_t: f64::NAN,
+            values: Box::new([f64::NAN; Field::COUNT]),
+            mode: None,
+            armed: None,
+            phase: Phase::Initialisation,
+            phase_given: false,
+            events: Vec::new(),
+            latencies: Vec::new(),
+            gaps: Vec::new(),
+            gap_before: false,
+        }
+    }
+
+    /// The value of a field, `None` when missing (NaN).
+    pub fn get(&self, field: Field) -> Option<f64> {
+        let v = self.values[field.index()];
+        (!v.is_nan()).then_some(v)
+    }
+
+    pub fn set(&mut self, field: Field, value: f64) {
+        self.values[field.index()] = value;
+    }
+
+    /// Fields that have a value, in table order.
+    pub fn present(&self) -> impl Iterator<Item = (Field, f64)> + '_ {
+        FIELDS
+            .iter()
+            .filter_map(|info| self.get(info.field).map(|v| (info.field, v)))
+    }
+}
