@@ -11,11 +11,11 @@
 //! | TAKEOFF, ON MISSION, MANUAL | LANDING | mode LAND |
 //! | TAKEOFF, ON MISSION, MANUAL | RETURN TO ORIGIN | mode RTL / SMART_RTL / AUTO_RTL |
 //! | TAKEOFF | ON MISSION | AUTO, and the takeoff item is done: `MISSION_ITEM_REACHED` of the first item, or the current item moved past it |
-//! | TAKEOFF | MANUAL | not AUTO, above 1 m and no longer climbing (\|climb\| < 0.3 m/s for 2 rows) |
+//! | TAKEOFF | MANUAL | not AUTO, above 1 m, and the climb is ending: \|climb\| < 0.3 m/s for 2 rows, or the climb rate has fallen below a third of the takeoff's fastest (ArduPilot slows the climb as it nears the takeoff altitude) |
 //! | ON MISSION | RETURN TO ORIGIN | the current item is the mission's last (`MISSION_CURRENT` seq = total) after the one before it was reached |
 //! | ON MISSION | MANUAL | left AUTO for a mode that is not RTL or LAND |
 //! | MANUAL | ON MISSION | AUTO again, after takeoff |
-//! | RETURN TO ORIGIN | LANDING | the final descent starts: descending faster than 0.3 m/s within 10 m of home (anywhere when home is unknown) |
+//! | RETURN TO ORIGIN | LANDING | the final descent starts: 2 rows in a row descending faster than 0.3 m/s within 10 m of home (anywhere when home is unknown) |
 //! | RETURN TO ORIGIN | MANUAL | left RTL/AUTO for a mode that is not LAND |
 //!
 //! LANDING lasts until disarm. A crash leaves the mission's phase standing (mode and
@@ -36,6 +36,11 @@ pub struct PhaseTracker {
     /// Mission item current when the vehicle armed (the takeoff item follows it).
     first_item: Option<f64>,
     level_rows: u32,
+    /// Consecutive rows descending near home: one row is not enough, because an altitude
+    /// estimate that recovers from a sensor fault also looks like a descent.
+    descent_rows: u32,
+    /// Fastest climb of the current takeoff, m/s.
+    peak_climb: f64,
     takeoff_done: bool,
 }
 
@@ -80,6 +85,8 @@ impl PhaseTracker {
             self.first_item = None;
             self.takeoff_done = false;
             self.level_rows = 0;
+            self.descent_rows = 0;
+            self.peak_climb = 0.0;
             return Initialisation;
         }
         let mode = self.mode.clone().unwrap_or_default();
@@ -122,12 +129,21 @@ impl PhaseTracker {
             }
             Manual => {
                 if auto && self.takeoff_done {
-                    return if on_last_item(row) { ReturnToOrigin } else { OnMission };
+                    return if on_last_item(row) {
+                        ReturnToOrigin
+                    } else {
+                        OnMission
+                    };
                 }
                 Manual
             }
             ReturnToOrigin => {
-                if is_land_mode(&mode) || final_descent(row) {
+                self.descent_rows = if final_descent(row) {
+                    self.descent_rows + 1
+                } else {
+                    0
+                };
+                if is_land_mode(&mode) || self.descent_rows >= 2 {
                     return Landing;
                 }
                 if !auto && !is_return_mode(&mode) {
@@ -142,20 +158,30 @@ impl PhaseTracker {
     fn takeoff_item_done(&self, row: &Row) -> bool {
         // The takeoff item is the first one after the item current at arming (0 is home).
         let takeoff_item = self.first_item.map_or(1.0, |f| f.max(1.0));
-        let reached = row.get(Field::MissionReached).is_some_and(|r| r >= takeoff_item);
+        let reached = row
+            .get(Field::MissionReached)
+            .is_some_and(|r| r >= takeoff_item);
         let moved_on = row.get(Field::MissionSeq).is_some_and(|s| s > takeoff_item);
         reached || moved_on
     }
 
     fn levelled(&mut self, row: &Row) -> bool {
         let alt = row.get(Field::RelativeAlt).unwrap_or(0.0);
-        let climb = row.get(Field::Climb).or_else(|| row.get(Field::Vz).map(|v| -v));
-        if alt > AIRBORNE_ALT_M && climb.is_some_and(|c| c.abs() < LEVEL_CLIMB) {
+        let climb = row
+            .get(Field::Climb)
+            .or_else(|| row.get(Field::Vz).map(|v| -v));
+        let Some(climb) = climb else {
+            return false;
+        };
+        if alt > AIRBORNE_ALT_M && climb.abs() < LEVEL_CLIMB {
             self.level_rows += 1;
         } else {
             self.level_rows = 0;
         }
-        self.level_rows >= 2
+        let slowing =
+            alt > AIRBORNE_ALT_M && self.peak_climb > 1.0 && climb < self.peak_climb / 3.0;
+        self.peak_climb = self.peak_climb.max(climb);
+        self.level_rows >= 2 || slowing
     }
 }
 

@@ -52,15 +52,22 @@ impl fmt::Display for Problem {
 }
 
 /// What a source yields.
+// Messages are the hot path (a million a second): boxing each would cost an allocation
+// apiece, for a variant that is moved once.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Event {
     Message(TimedMessage),
     /// A source that already delivers rows (the paper's CSV).
     Row(Box<Row>),
     /// Data may be missing from here: the link dropped, or bytes were skipped.
-    Gap { reason: String },
+    Gap {
+        reason: String,
+    },
     /// A live link is (re)connected.
-    Connected { peer: String },
+    Connected {
+        peer: String,
+    },
     Problem(Problem),
 }
 
@@ -124,7 +131,10 @@ pub fn sniff(head: &[u8]) -> Option<FileKind> {
     if head.len() >= 9 && (head[8] == 0xFE || head[8] == 0xFD) {
         return Some(FileKind::Tlog);
     }
-    let text = head.iter().take(4096).all(|&b| b == b'\n' || b == b'\r' || b == b'\t' || (0x20..0x7f).contains(&b));
+    let text = head
+        .iter()
+        .take(4096)
+        .all(|&b| b == b'\n' || b == b'\r' || b == b'\t' || (0x20..0x7f).contains(&b));
     if text && head.contains(&b',') {
         return Some(FileKind::Csv);
     }
@@ -140,7 +150,10 @@ pub fn open(spec: &str, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError
 }
 
 pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError> {
-    let io = |source| OpenError::Io { path: path.to_path_buf(), source };
+    let io = |source| OpenError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut head = vec![0u8; 4096];
     let n = {
         use std::io::Read;
@@ -160,11 +173,19 @@ pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, Ope
     };
     head.truncate(n);
     if n == 0 && !opts.follow {
-        return Err(OpenError::Format { path: path.to_path_buf(), what: "the file is empty".into() });
+        return Err(OpenError::Format {
+            path: path.to_path_buf(),
+            what: "the file is empty".into(),
+        });
     }
     let kind = sniff(&head).or_else(|| {
         // A tlog that starts with junk still has its extension to go by.
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("tlog") => Some(FileKind::Tlog),
             Some("csv") => Some(FileKind::Csv),
             Some("bin") => Some(FileKind::DataFlash),
@@ -172,7 +193,9 @@ pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, Ope
         }
     });
     match kind {
-        Some(FileKind::Tlog) => Ok(Box::new(tlog::TlogSource::open(path, opts.follow).map_err(io)?)),
+        Some(FileKind::Tlog) => Ok(Box::new(
+            tlog::TlogSource::open(path, opts.follow).map_err(io)?,
+        )),
         Some(FileKind::Csv) => Ok(Box::new(csv::CsvSource::open(path).map_err(io)?)),
         Some(FileKind::DataFlash) => Err(OpenError::Format {
             path: path.to_path_buf(),
@@ -180,7 +203,8 @@ pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, Ope
         }),
         None => Err(OpenError::Format {
             path: path.to_path_buf(),
-            what: "not a telemetry log: neither a tlog, a DataFlash log nor a CSV with a header".into(),
+            what: "not a telemetry log: neither a tlog, a DataFlash log nor a CSV with a header"
+                .into(),
         }),
     }
 }

@@ -156,14 +156,19 @@ fn lookup() -> &'static Lookup {
     LOOKUP.get_or_init(|| {
         let mut map: Lookup = HashMap::new();
         for b in BINDINGS {
-            map.entry((b.format, b.message)).or_default().push((b.key, b.field, b.scale));
+            map.entry((b.format, b.message))
+                .or_default()
+                .push((b.key, b.field, b.scale));
         }
         map
     })
 }
 
 /// The bindings of one message, resolved once per message type by the caller.
-pub fn bindings_for(format: Format, message: &'static str) -> Option<&'static [(&'static str, Field, f64)]> {
+pub fn bindings_for(
+    format: Format,
+    message: &'static str,
+) -> Option<&'static [(&'static str, Field, f64)]> {
     lookup().get(&(format, message)).map(Vec::as_slice)
 }
 
@@ -254,9 +259,36 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
                 emit("battery_remaining", m.battery_remaining as f64);
             }
             let sets = [
-                (m.onboard_control_sensors_present, ["gyro_present", "accel_present", "mag_present", "baro_present", "gps_present"]),
-                (m.onboard_control_sensors_enabled, ["gyro_enabled", "accel_enabled", "mag_enabled", "baro_enabled", "gps_enabled"]),
-                (m.onboard_control_sensors_health, ["gyro_healthy", "accel_healthy", "mag_healthy", "baro_healthy", "gps_healthy"]),
+                (
+                    m.onboard_control_sensors_present,
+                    [
+                        "gyro_present",
+                        "accel_present",
+                        "mag_present",
+                        "baro_present",
+                        "gps_present",
+                    ],
+                ),
+                (
+                    m.onboard_control_sensors_enabled,
+                    [
+                        "gyro_enabled",
+                        "accel_enabled",
+                        "mag_enabled",
+                        "baro_enabled",
+                        "gps_enabled",
+                    ],
+                ),
+                (
+                    m.onboard_control_sensors_health,
+                    [
+                        "gyro_healthy",
+                        "accel_healthy",
+                        "mag_healthy",
+                        "baro_healthy",
+                        "gps_healthy",
+                    ],
+                ),
             ];
             let sensors = [
                 S::MAV_SYS_STATUS_SENSOR_3D_GYRO,
@@ -330,7 +362,15 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
     }
 }
 
-fn imu(emit: &mut dyn FnMut(&'static str, f64), ax: i16, ay: i16, az: i16, gx: i16, gy: i16, gz: i16) {
+fn imu(
+    emit: &mut dyn FnMut(&'static str, f64),
+    ax: i16,
+    ay: i16,
+    az: i16,
+    gx: i16,
+    gy: i16,
+    gz: i16,
+) {
     emit("xacc", ax as f64);
     emit("yacc", ay as f64);
     emit("zacc", az as f64);
@@ -363,7 +403,9 @@ pub fn mode_name(vehicle: apm::MavType, custom_mode: u32) -> String {
     use num_traits::FromPrimitive;
     let named = match vehicle {
         T::MAV_TYPE_FIXED_WING => apm::PlaneMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
-        T::MAV_TYPE_GROUND_ROVER | T::MAV_TYPE_SURFACE_BOAT => apm::RoverMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
+        T::MAV_TYPE_GROUND_ROVER | T::MAV_TYPE_SURFACE_BOAT => {
+            apm::RoverMode::from_u32(custom_mode).map(|m| format!("{m:?}"))
+        }
         T::MAV_TYPE_SUBMARINE => apm::SubMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
         _ => apm::CopterMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
     };
@@ -388,7 +430,8 @@ mod tests {
         for b in BINDINGS.iter().filter(|b| b.format == Format::Mavlink) {
             let id = <MavMessage as mavlink::Message>::message_id_from_name(b.message)
                 .unwrap_or_else(|| panic!("{} is not a MAVLink message", b.message));
-            let msg = <MavMessage as mavlink::Message>::default_message_from_id(id).expect("default message");
+            let msg = <MavMessage as mavlink::Message>::default_message_from_id(id)
+                .expect("default message");
             let mut seen = false;
             visit_mavlink(&msg, &mut |k, _| seen |= k == b.key);
             assert!(seen, "{}.{} is never emitted", b.message, b.key);
