@@ -80,7 +80,7 @@ impl CsvSource {
         if !columns.iter().any(|c| matches!(c, Column::Field(_))) {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
-                "the CSV header names no telemetry column radd knows (expected e.g. roll,pitch,yaw,…)",
+                "not a telemetry log: the CSV header names no column radd knows (expected e.g. roll,pitch,yaw,…)",
             ));
         }
         let header_problem = (!ignored.is_empty()).then(|| Problem {
@@ -229,8 +229,10 @@ impl Source for CsvSource {
         if self.finished {
             return None;
         }
-        let line = self.reader.position().line() + 1;
-        match self.reader.read_byte_record(&mut self.record) {
+        let line_before = self.reader.position().line();
+        let read = self.reader.read_byte_record(&mut self.record);
+        let line = self.record.position().map_or(line_before, |p| p.line());
+        match read {
             Ok(false) => {
                 self.finished = true;
                 None

@@ -111,12 +111,9 @@ pub struct OpenOptions {
 /// Error opening a source: names what could not be opened and why.
 #[derive(Debug, thiserror::Error)]
 pub enum OpenError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    // The I/O error is part of the message, not a separate cause, so it is printed once.
+    #[error("{path}: {err}")]
+    Io { path: PathBuf, err: std::io::Error },
     #[error("{0}")]
     Address(String),
     #[error("{path}: {what}")]
@@ -150,9 +147,9 @@ pub fn open(spec: &str, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError
 }
 
 pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError> {
-    let io = |source| OpenError::Io {
+    let io = |err| OpenError::Io {
         path: path.to_path_buf(),
-        source,
+        err,
     };
     let mut head = vec![0u8; 4096];
     let n = {
