@@ -1,7 +1,7 @@
 //! The verdict: the paper's decision matrix per row, and the sliding window that turns
 //! anomalous rows into alerts.
 
-use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::collections::{BTreeMap, VecDeque};
 
 use serde::Serialize;
 
@@ -182,7 +182,6 @@ pub struct Window {
     slots: VecDeque<Slot>,
     anomalous: usize,
     open: Option<Alert>,
-    phases: BTreeSet<Phase>,
 }
 
 impl Window {
