@@ -191,7 +191,6 @@ impl Window {
             slots: VecDeque::with_capacity(config.length),
             anomalous: 0,
             open: None,
-            phases: BTreeSet::new(),
         }
     }
 
