@@ -2,6 +2,7 @@
 //! produces the repetitions on the fly (so memory cannot grow with the input's length).
 
 use std::io::Read;
+use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use radd::ingest::tlog::TlogReader;
@@ -11,13 +12,13 @@ use radd::telemetry::AssemblerConfig;
 const TARGET_BYTES: usize = 100 * 1024 * 1024;
 
 /// The fixture's bytes, over and over, `times` times.
-struct Repeat<'a> {
-    data: &'a [u8],
+struct Repeat {
+    data: Arc<[u8]>,
     pos: usize,
     left: usize,
 }
 
-impl Read for Repeat<'_> {
+impl Read for Repeat {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
         if self.left == 0 {
             return Ok(0);
@@ -44,11 +45,11 @@ fn peak_rss_kib() -> u64 {
         .unwrap_or(0)
 }
 
-fn run(data: &[u8], times: usize) -> (u64, u64) {
+fn run(data: &Arc<[u8]>, times: usize) -> (u64, u64) {
     let reader = TlogReader::new(
         "bench".into(),
         Repeat {
-            data,
+            data: data.clone(),
             pos: 0,
             left: times,
         },
@@ -66,7 +67,7 @@ fn run(data: &[u8], times: usize) -> (u64, u64) {
 
 fn bench(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/sitl/normal_01.tlog");
-    let data = std::fs::read(path).expect("fixture");
+    let data: Arc<[u8]> = std::fs::read(path).expect("fixture").into();
     let times = TARGET_BYTES.div_ceil(data.len());
     let (_, frames_once) = run(&data, 1);
     let rss_small = peak_rss_kib();

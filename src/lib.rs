@@ -4,6 +4,7 @@
 //! into fixed-rate rows, [`phase`] tags each row with its mission phase.
 
 pub mod decide;
+pub mod eval;
 pub mod ingest;
 pub mod output;
 pub mod phase;
