@@ -102,3 +102,133 @@ pub fn format_num(v: f64) -> String {
         format!("{v}")
     }
 }
+
+/// A judged row: the row's JSON plus its decision (`anomalous`, `cell`, violations, votes).
+pub fn judged_json(j: &crate::decide::Judged) -> Map<String, Value> {
+    let mut obj = row_json(&j.row);
+    let d = &j.decision;
+    obj.insert("anomalous".into(), json!(d.anomalous()));
+    obj.insert("cell".into(), json!(d.cell.name()));
+    obj.insert(
+        "violations".into(),
+        serde_json::to_value(&d.violations).unwrap_or(Value::Null),
+    );
+    obj.insert("rules_checked".into(), json!(d.rules_checked));
+    obj.insert("rules_not_checked".into(), json!(d.rules_not_checked));
+    obj.insert(
+        "votes".into(),
+        serde_json::to_value(&d.votes).unwrap_or(Value::Null),
+    );
+    obj.insert("ensemble_anomalous".into(), json!(d.ensemble_anomalous));
+    obj.insert("not_scored".into(), json!(d.not_scored));
+    obj
+}
+
+/// An alert line: `state` is `raised`, `cleared`, or `open` for one still open when the
+/// stream ended.
+pub fn alert_json(a: &crate::decide::Alert, state: &str) -> Map<String, Value> {
+    let mut obj = Map::new();
+    obj.insert("type".into(), json!("alert"));
+    obj.insert("version".into(), json!(JSON_SCHEMA_VERSION));
+    obj.insert("state".into(), json!(state));
+    obj.insert("start".into(), num(a.start));
+    obj.insert("end".into(), a.end.map_or(Value::Null, num));
+    obj.insert("onset".into(), num(a.onset));
+    obj.insert(
+        "phases".into(),
+        json!(a.phases.iter().map(|p| p.name()).collect::<Vec<_>>()),
+    );
+    obj.insert("reasons".into(), json!(a.reasons));
+    obj.insert("rows".into(), json!(a.rows));
+    obj
+}
+
+/// CSV columns of a judged row (the row's own columns first).
+pub fn judged_csv_header() -> Vec<String> {
+    let mut h = csv_header();
+    h.extend(
+        ["anomalous", "cell", "violations", "votes"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    h
+}
+
+pub fn judged_csv_record(j: &crate::decide::Judged) -> Vec<String> {
+    let d = &j.decision;
+    let mut rec = csv_record(&j.row);
+    rec.push(if d.anomalous() { "1" } else { "0" }.into());
+    rec.push(d.cell.name().into());
+    rec.push(
+        d.violations
+            .iter()
+            .map(|v| v.rule.as_str())
+            .collect::<Vec<_>>()
+            .join(" "),
+    );
+    rec.push(
+        d.votes
+            .iter()
+            .map(|v| format!("{}={}", v.model, if v.anomalous { "A" } else { "n" }))
+            .collect::<Vec<_>>()
+            .join(" "),
+    );
+    rec
+}
+
+/// One human line per judged row for `--format table`.
+pub fn judged_line(j: &crate::decide::Judged) -> String {
+    let d = &j.decision;
+    let mut why: Vec<String> = d
+        .violations
+        .iter()
+        .map(|v| format!("{}: {}", v.rule, v.text))
+        .collect();
+    if d.ensemble_anomalous {
+        let models: Vec<&str> = d
+            .votes
+            .iter()
+            .filter(|v| v.anomalous)
+            .map(|v| v.model.as_str())
+            .collect();
+        why.push(format!("ensemble: {}", models.join(", ")));
+    }
+    if let Some(reason) = &d.not_scored {
+        why.push(format!("not scored: {reason}"));
+    }
+    format!(
+        "{:>8.1}  {:<16}  {:<16}  {}",
+        j.row.t,
+        j.row.phase.name(),
+        d.cell.name(),
+        why.join("; ")
+    )
+}
+
+pub fn alert_line(a: &crate::decide::Alert, state: &str) -> String {
+    let reasons: Vec<String> = a.reasons.iter().map(|(k, n)| format!("{k}×{n}")).collect();
+    let phases: Vec<&str> = a.phases.iter().map(|p| p.name()).collect();
+    match (state, a.end) {
+        ("raised", _) => format!(
+            "ALERT raised at {:.1} s (onset {:.1} s) in {}: {}",
+            a.start,
+            a.onset,
+            phases.join(", "),
+            reasons.join(" ")
+        ),
+        (_, Some(end)) => format!(
+            "ALERT cleared at {end:.1} s, raised at {:.1} s, {} rows, phases {}: {}",
+            a.start,
+            a.rows,
+            phases.join(", "),
+            reasons.join(" ")
+        ),
+        _ => format!(
+            "ALERT still open at the end, raised at {:.1} s, {} rows, phases {}: {}",
+            a.start,
+            a.rows,
+            phases.join(", "),
+            reasons.join(" ")
+        ),
+    }
+}
