@@ -258,3 +258,26 @@ fn rows_written_as_csv_read_back_the_same() {
         assert_eq!(a["t"].as_f64().unwrap() - first_t, b["t"].as_f64().unwrap());
     }
 }
+
+#[test]
+fn csv_line_of_10_mb_is_skipped_and_the_rows_around_it_kept() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("long.csv");
+    let mut text = String::from("time_stamp,roll,pitch\n10:00:00,0.01,0.02\n10:00:01,");
+    text.push_str(&"9".repeat(10 * 1024 * 1024));
+    text.push_str(",0.02\n10:00:02,0.03,0.04\n");
+    std::fs::write(&path, text).expect("write");
+    let out = radd_rows(&path);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(
+        err.contains("long.csv: line 3") && err.contains("too long"),
+        "{err}"
+    );
+    let rows: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    assert_eq!(rows.len(), 2, "the rows before and after are kept");
+    assert_eq!(rows[1]["values"]["roll"], 0.03);
+}

@@ -5,14 +5,91 @@
 
 use std::collections::VecDeque;
 use std::fs::File;
-use std::io::{self, BufReader};
+use std::io::{self, BufRead, BufReader, Read};
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 use super::{Event, Location, Problem, Source, SourceStats};
 use crate::telemetry::{Field, Phase, Row};
 
-/// Longest record accepted; a longer line is reported and skipped rather than buffered.
+/// Longest line accepted; a longer one is reported and skipped without being buffered.
 pub const MAX_RECORD_BYTES: usize = 1 << 20;
+
+/// Hands the CSV parser whole lines of at most `max` bytes; a longer line is dropped as it
+/// streams past (its line number noted), so a hostile file cannot make the parser buffer
+/// it. Telemetry CSV has no quoted newlines, so a line is a record.
+struct BoundedLines<R> {
+    inner: BufReader<R>,
+    max: usize,
+    line: u64,
+    pending: Vec<u8>,
+    pos: usize,
+    dropped: Arc<Mutex<Vec<(u64, usize)>>>,
+}
+
+impl<R: Read> BoundedLines<R> {
+    /// Fills `pending` with the next acceptable line; false at end of input.
+    fn next_line(&mut self) -> io::Result<bool> {
+        self.pending.clear();
+        self.pos = 0;
+        loop {
+            let buf = self.inner.fill_buf()?;
+            if buf.is_empty() {
+                return Ok(!self.pending.is_empty());
+            }
+            let (take, done) = match buf.iter().position(|&b| b == b'\n') {
+                Some(i) => (i + 1, true),
+                None => (buf.len(), false),
+            };
+            if self.pending.len() + take <= self.max {
+                self.pending.extend_from_slice(&buf[..take]);
+                self.inner.consume(take);
+                if done {
+                    self.line += 1;
+                    return Ok(true);
+                }
+                continue;
+            }
+            // Too long: drop what was kept and everything up to the newline.
+            let mut dropped = self.pending.len() + take;
+            self.pending.clear();
+            self.inner.consume(take);
+            let mut finished = done;
+            while !finished {
+                let buf = self.inner.fill_buf()?;
+                if buf.is_empty() {
+                    break;
+                }
+                let (take, done) = match buf.iter().position(|&b| b == b'\n') {
+                    Some(i) => (i + 1, true),
+                    None => (buf.len(), false),
+                };
+                dropped += take;
+                self.inner.consume(take);
+                finished = done;
+            }
+            self.line += 1;
+            if let Ok(mut d) = self.dropped.lock() {
+                d.push((self.line, dropped));
+            }
+            // Keep line numbering intact for the parser: the dropped line becomes empty.
+            self.pending.push(b'\n');
+            return Ok(true);
+        }
+    }
+}
+
+impl<R: Read> Read for BoundedLines<R> {
+    fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
+        if self.pos >= self.pending.len() && !self.next_line()? {
+            return Ok(0);
+        }
+        let n = out.len().min(self.pending.len() - self.pos);
+        out[..n].copy_from_slice(&self.pending[self.pos..self.pos + n]);
+        self.pos += n;
+        Ok(n)
+    }
+}
 
 enum Column {
     Field(Field),
@@ -26,7 +103,8 @@ enum Column {
 
 pub struct CsvSource {
     origin: String,
-    reader: csv::Reader<BufReader<File>>,
+    reader: csv::Reader<BoundedLines<File>>,
+    dropped: Arc<Mutex<Vec<(u64, usize)>>>,
     columns: Vec<Column>,
     header_problem: Option<Problem>,
     stats: SourceStats,
@@ -42,11 +120,19 @@ impl CsvSource {
     pub fn open(path: &Path) -> io::Result<CsvSource> {
         let origin = crate::text::sanitize(&path.display().to_string());
         let file = File::open(path)?;
+        let dropped = Arc::new(Mutex::new(Vec::new()));
         let mut reader = csv::ReaderBuilder::new()
             .flexible(true)
             .trim(csv::Trim::All)
             .buffer_capacity(64 * 1024)
-            .from_reader(BufReader::new(file));
+            .from_reader(BoundedLines {
+                inner: BufReader::with_capacity(64 * 1024, file),
+                max: MAX_RECORD_BYTES,
+                line: 0,
+                pending: Vec::new(),
+                pos: 0,
+                dropped: dropped.clone(),
+            });
         let headers = reader
             .byte_headers()
             .map_err(|e| {
@@ -91,6 +177,7 @@ impl CsvSource {
         Ok(CsvSource {
             origin,
             reader,
+            dropped,
             columns,
             header_problem,
             stats: SourceStats::default(),
@@ -222,6 +309,15 @@ impl Source for CsvSource {
     fn next_event(&mut self) -> Option<Event> {
         if let Some(p) = self.header_problem.take() {
             return Some(Event::Problem(p));
+        }
+        if let Ok(mut d) = self.dropped.lock() {
+            for (line, len) in d.drain(..) {
+                self.pending.push_back(Event::Problem(Problem {
+                    origin: self.origin.clone(),
+                    at: Location::Line(line),
+                    what: format!("a line of {len} bytes is too long to be a telemetry row (limit {MAX_RECORD_BYTES}); skipped"),
+                }));
+            }
         }
         if let Some(ev) = self.pending.pop_front() {
             return Some(ev);
