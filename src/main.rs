@@ -83,9 +83,15 @@ fn main() -> ExitCode {
 }
 
 fn open_stream(src: &SourceArgs) -> anyhow::Result<RowStream> {
-    let opts = OpenOptions { follow: src.follow, no_request: src.no_request };
+    let opts = OpenOptions {
+        follow: src.follow,
+        no_request: src.no_request,
+    };
     let source = ingest::open(&src.source, &opts)?;
-    Ok(RowStream::new(source, AssemblerConfig { rate_hz: src.rate }))
+    Ok(RowStream::new(
+        source,
+        AssemblerConfig { rate_hz: src.rate },
+    ))
 }
 
 fn report(item: &Item) {
@@ -115,7 +121,8 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     let mut stream = open_stream(&args.src)?;
     let live = args.src.follow || ingest::live::is_address(&args.src.source);
     let mut out = BufWriter::new(io::stdout().lock());
-    let mut csv = (args.format == Format::Csv).then(|| csv::Writer::from_writer(Vec::with_capacity(4096)));
+    let mut csv =
+        (args.format == Format::Csv).then(|| csv::Writer::from_writer(Vec::with_capacity(4096)));
     if let Some(w) = csv.as_mut() {
         w.write_record(output::csv_header())?;
     }
@@ -141,5 +148,9 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     }
     out.flush()?;
     summary(&stream);
-    Ok(if stream.rows() == 0 { ExitCode::from(EXIT_ERROR) } else { ExitCode::SUCCESS })
+    Ok(if stream.rows() == 0 {
+        ExitCode::from(EXIT_ERROR)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

@@ -37,9 +37,18 @@ pub fn row_json(row: &Row) -> Map<String, Value> {
     obj.insert("armed".into(), json!(row.armed));
     obj.insert("gap_before".into(), json!(row.gap_before));
     obj.insert("values".into(), Value::Object(values));
-    obj.insert("events".into(), serde_json::to_value(&row.events).unwrap_or(Value::Null));
-    obj.insert("latencies".into(), serde_json::to_value(&row.latencies).unwrap_or(Value::Null));
-    obj.insert("gaps".into(), serde_json::to_value(&row.gaps).unwrap_or(Value::Null));
+    obj.insert(
+        "events".into(),
+        serde_json::to_value(&row.events).unwrap_or(Value::Null),
+    );
+    obj.insert(
+        "latencies".into(),
+        serde_json::to_value(&row.latencies).unwrap_or(Value::Null),
+    );
+    obj.insert(
+        "gaps".into(),
+        serde_json::to_value(&row.gaps).unwrap_or(Value::Null),
+    );
     obj
 }
 
@@ -50,7 +59,10 @@ pub fn write_jsonl(out: &mut impl Write, obj: &Map<String, Value>) -> io::Result
 
 /// CSV columns for rows: time, phase and state first, then every field in table order.
 pub fn csv_header() -> Vec<String> {
-    let mut cols: Vec<String> = ["t", "recv_t", "phase", "mode", "armed", "gap_before"].iter().map(|s| s.to_string()).collect();
+    let mut cols: Vec<String> = ["t", "recv_t", "phase", "mode", "armed", "gap_before"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     cols.extend(FIELDS.iter().map(|f| f.name.to_string()));
     cols.push("events".into());
     cols
@@ -62,15 +74,31 @@ pub fn csv_record(row: &Row) -> Vec<String> {
         format_num(row.recv_t),
         row.phase.name().to_string(),
         row.mode.clone().unwrap_or_default(),
-        row.armed.map(|a| if a { "1" } else { "0" }.to_string()).unwrap_or_default(),
+        row.armed
+            .map(|a| if a { "1" } else { "0" }.to_string())
+            .unwrap_or_default(),
         if row.gap_before { "1" } else { "0" }.to_string(),
     ];
-    rec.extend(FIELDS.iter().map(|f| row.get(f.field).map(format_num).unwrap_or_default()));
-    rec.push(row.events.iter().map(|e| e.text.as_str()).collect::<Vec<_>>().join(" | "));
+    rec.extend(
+        FIELDS
+            .iter()
+            .map(|f| row.get(f.field).map(format_num).unwrap_or_default()),
+    );
+    rec.push(
+        row.events
+            .iter()
+            .map(|e| e.text.as_str())
+            .collect::<Vec<_>>()
+            .join(" | "),
+    );
     rec
 }
 
 /// Shortest text that reads back as the same f64.
 pub fn format_num(v: f64) -> String {
-    if v.is_nan() { String::new() } else { format!("{v}") }
+    if v.is_nan() {
+        String::new()
+    } else {
+        format!("{v}")
+    }
 }

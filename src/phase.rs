@@ -122,7 +122,11 @@ impl PhaseTracker {
             }
             Manual => {
                 if auto && self.takeoff_done {
-                    return if on_last_item(row) { ReturnToOrigin } else { OnMission };
+                    return if on_last_item(row) {
+                        ReturnToOrigin
+                    } else {
+                        OnMission
+                    };
                 }
                 Manual
             }
@@ -142,14 +146,18 @@ impl PhaseTracker {
     fn takeoff_item_done(&self, row: &Row) -> bool {
         // The takeoff item is the first one after the item current at arming (0 is home).
         let takeoff_item = self.first_item.map_or(1.0, |f| f.max(1.0));
-        let reached = row.get(Field::MissionReached).is_some_and(|r| r >= takeoff_item);
+        let reached = row
+            .get(Field::MissionReached)
+            .is_some_and(|r| r >= takeoff_item);
         let moved_on = row.get(Field::MissionSeq).is_some_and(|s| s > takeoff_item);
         reached || moved_on
     }
 
     fn levelled(&mut self, row: &Row) -> bool {
         let alt = row.get(Field::RelativeAlt).unwrap_or(0.0);
-        let climb = row.get(Field::Climb).or_else(|| row.get(Field::Vz).map(|v| -v));
+        let climb = row
+            .get(Field::Climb)
+            .or_else(|| row.get(Field::Vz).map(|v| -v));
         if alt > AIRBORNE_ALT_M && climb.is_some_and(|c| c.abs() < LEVEL_CLIMB) {
             self.level_rows += 1;
         } else {

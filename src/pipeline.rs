@@ -77,7 +77,7 @@ impl Iterator for RowStream {
                         Event::Problem(p) => Some(Item::Problem(p.clone())),
                         Event::Connected { peer } => Some(Item::Connected(peer.clone())),
                         Event::Gap { reason } => Some(Item::Gap(reason.clone())),
-                        Event::Message(_) | Event::Row(_) => None,
+                        Event::Message(_) | Event::Row(_) | Event::Samples { .. } => None,
                     };
                     self.assembler.push(ev, &mut self.scratch);
                     self.take_rows();

@@ -34,6 +34,9 @@ mod tests {
 
     #[test]
     fn nul_padding_ends_the_string() {
-        assert_eq!(sanitize_bytes(b"Arming motors\0\0\0garbage"), "Arming motors");
+        assert_eq!(
+            sanitize_bytes(b"Arming motors\0\0\0garbage"),
+            "Arming motors"
+        );
     }
 }

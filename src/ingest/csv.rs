@@ -48,7 +48,12 @@ impl CsvSource {
             .from_reader(BufReader::new(file));
         let headers = reader
             .byte_headers()
-            .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, format!("cannot read the CSV header: {e}")))?
+            .map_err(|e| {
+                io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    format!("cannot read the CSV header: {e}"),
+                )
+            })?
             .clone();
         let mut ignored = Vec::new();
         let columns = headers
@@ -98,14 +103,22 @@ impl CsvSource {
     }
 
     fn problem(&self, line: u64, what: String) -> Event {
-        Event::Problem(Problem { origin: self.origin.clone(), at: Location::Line(line), what })
+        Event::Problem(Problem {
+            origin: self.origin.clone(),
+            at: Location::Line(line),
+            what,
+        })
     }
 
     /// Wall-clock `HH:MM:SS` becomes seconds, counting on past midnight.
     fn clock_seconds(&mut self, s: &str) -> Option<f64> {
         let parts: Vec<&str> = s.split(':').collect();
         let secs = match parts.as_slice() {
-            [h, m, sec] => h.parse::<f64>().ok()? * 3600.0 + m.parse::<f64>().ok()? * 60.0 + sec.parse::<f64>().ok()?,
+            [h, m, sec] => {
+                h.parse::<f64>().ok()? * 3600.0
+                    + m.parse::<f64>().ok()? * 60.0
+                    + sec.parse::<f64>().ok()?
+            }
             [single] => single.parse::<f64>().ok()?,
             _ => return None,
         };
@@ -123,10 +136,19 @@ impl CsvSource {
         let mut row = Row::empty(f64::NAN);
         let record = std::mem::take(&mut self.record);
         if record.len() != self.columns.len() {
-            problems.push(self.problem(line, format!("{} values where the header has {} columns", record.len(), self.columns.len())));
+            problems.push(self.problem(
+                line,
+                format!(
+                    "{} values where the header has {} columns",
+                    record.len(),
+                    self.columns.len()
+                ),
+            ));
         }
         for (i, raw) in record.iter().enumerate() {
-            let Some(col) = self.columns.get(i) else { break };
+            let Some(col) = self.columns.get(i) else {
+                break;
+            };
             let text = String::from_utf8_lossy(raw);
             let text = text.trim();
             if text.is_empty() {
@@ -135,15 +157,37 @@ impl CsvSource {
             match col {
                 Column::Field(f) => match text.parse::<f64>() {
                     Ok(v) if v.is_finite() => row.set(*f, v),
-                    _ => problems.push(self.problem(line, format!("column {} ({}): `{}` is not a number", i + 1, f.name(), crate::text::sanitize(text)))),
+                    _ => problems.push(self.problem(
+                        line,
+                        format!(
+                            "column {} ({}): `{}` is not a number",
+                            i + 1,
+                            f.name(),
+                            crate::text::sanitize(text)
+                        ),
+                    )),
                 },
                 Column::Time => match text.parse::<f64>() {
                     Ok(v) if v.is_finite() => row.t = v,
-                    _ => problems.push(self.problem(line, format!("column {} (t): `{}` is not a time", i + 1, crate::text::sanitize(text)))),
+                    _ => problems.push(self.problem(
+                        line,
+                        format!(
+                            "column {} (t): `{}` is not a time",
+                            i + 1,
+                            crate::text::sanitize(text)
+                        ),
+                    )),
                 },
                 Column::ClockTime => match self.clock_seconds(text) {
                     Some(v) => row.t = v,
-                    None => problems.push(self.problem(line, format!("column {} (time_stamp): `{}` is not HH:MM:SS", i + 1, crate::text::sanitize(text)))),
+                    None => problems.push(self.problem(
+                        line,
+                        format!(
+                            "column {} (time_stamp): `{}` is not HH:MM:SS",
+                            i + 1,
+                            crate::text::sanitize(text)
+                        ),
+                    )),
                 },
                 Column::Mode => row.mode = Some(crate::text::sanitize(text)),
                 Column::Phase => match Phase::from_name(text) {
@@ -151,9 +195,20 @@ impl CsvSource {
                         row.phase = p;
                         row.phase_given = true;
                     }
-                    None => problems.push(self.problem(line, format!("column {} (PHASE): `{}` is not a phase", i + 1, crate::text::sanitize(text)))),
+                    None => problems.push(self.problem(
+                        line,
+                        format!(
+                            "column {} (PHASE): `{}` is not a phase",
+                            i + 1,
+                            crate::text::sanitize(text)
+                        ),
+                    )),
                 },
-                Column::Armed => row.armed = matches!(text, "1" | "true" | "True" | "TRUE").then_some(true).or(Some(false)),
+                Column::Armed => {
+                    row.armed = matches!(text, "1" | "true" | "True" | "TRUE")
+                        .then_some(true)
+                        .or(Some(false))
+                }
                 Column::Ignored => {}
             }
         }
@@ -183,7 +238,13 @@ impl Source for CsvSource {
                 Ok(true) => {
                     self.stats.bytes = self.reader.position().byte();
                     if self.record.as_slice().len() > MAX_RECORD_BYTES {
-                        return Some(self.problem(line, format!("a line of {} bytes is too long to be a telemetry row; skipped", self.record.as_slice().len())));
+                        return Some(self.problem(
+                            line,
+                            format!(
+                                "a line of {} bytes is too long to be a telemetry row; skipped",
+                                self.record.as_slice().len()
+                            ),
+                        ));
                     }
                     let (mut row, mut problems) = self.parse_record(line);
                     if row.t.is_nan() {

@@ -62,7 +62,12 @@ pub fn frame(buf: &[u8]) -> Framed {
                 return Framed::NotAFrame;
             }
             let id = buf[7] as u32 | (buf[8] as u32) << 8 | (buf[9] as u32) << 16;
-            (buf[5], buf[6], id, if incompat & 0x01 != 0 { 13 } else { 0 })
+            (
+                buf[5],
+                buf[6],
+                id,
+                if incompat & 0x01 != 0 { 13 } else { 0 },
+            )
         }
     };
     let len = hdr + payload_len + 2 + sig;
@@ -76,7 +81,15 @@ pub fn frame(buf: &[u8]) -> Framed {
     if !known || computed != stored {
         return Framed::BadCrc { len, msgid, known };
     }
-    Framed::Valid(RawFrame { len, version, sysid, compid, msgid, payload_start: hdr, payload_len })
+    Framed::Valid(RawFrame {
+        len,
+        version,
+        sysid,
+        compid,
+        msgid,
+        payload_start: hdr,
+        payload_len,
+    })
 }
 
 /// Decodes a framed message (the crate pads MAVLink 2's truncated payloads itself).

@@ -10,5 +10,7 @@ pub fn is_address(spec: &str) -> bool {
 }
 
 pub fn open(spec: &str, _opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError> {
-    Err(OpenError::Address(format!("{spec}: live links are not available in this build yet")))
+    Err(OpenError::Address(format!(
+        "{spec}: live links are not available in this build yet"
+    )))
 }

@@ -2,6 +2,7 @@
 //! becomes one stream of [`Event`]s from a [`Source`].
 
 pub mod csv;
+pub mod dataflash;
 pub mod frame;
 pub mod live;
 pub mod tlog;
@@ -57,10 +58,21 @@ pub enum Event {
     Message(TimedMessage),
     /// A source that already delivers rows (the paper's CSV).
     Row(Box<Row>),
+    /// What one record of a non-MAVLink log said (DataFlash), already in the row's terms,
+    /// at vehicle time `t` (s since boot) and receiver time `recv_t` (s).
+    Samples {
+        t: f64,
+        recv_t: f64,
+        samples: Vec<crate::telemetry::assemble::Sample>,
+    },
     /// Data may be missing from here: the link dropped, or bytes were skipped.
-    Gap { reason: String },
+    Gap {
+        reason: String,
+    },
     /// A live link is (re)connected.
-    Connected { peer: String },
+    Connected {
+        peer: String,
+    },
     Problem(Problem),
 }
 
@@ -124,7 +136,10 @@ pub fn sniff(head: &[u8]) -> Option<FileKind> {
     if head.len() >= 9 && (head[8] == 0xFE || head[8] == 0xFD) {
         return Some(FileKind::Tlog);
     }
-    let text = head.iter().take(4096).all(|&b| b == b'\n' || b == b'\r' || b == b'\t' || (0x20..0x7f).contains(&b));
+    let text = head
+        .iter()
+        .take(4096)
+        .all(|&b| b == b'\n' || b == b'\r' || b == b'\t' || (0x20..0x7f).contains(&b));
     if text && head.contains(&b',') {
         return Some(FileKind::Csv);
     }
@@ -140,7 +155,10 @@ pub fn open(spec: &str, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError
 }
 
 pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError> {
-    let io = |source| OpenError::Io { path: path.to_path_buf(), source };
+    let io = |source| OpenError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut head = vec![0u8; 4096];
     let n = {
         use std::io::Read;
@@ -160,11 +178,19 @@ pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, Ope
     };
     head.truncate(n);
     if n == 0 && !opts.follow {
-        return Err(OpenError::Format { path: path.to_path_buf(), what: "the file is empty".into() });
+        return Err(OpenError::Format {
+            path: path.to_path_buf(),
+            what: "the file is empty".into(),
+        });
     }
     let kind = sniff(&head).or_else(|| {
         // A tlog that starts with junk still has its extension to go by.
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("tlog") => Some(FileKind::Tlog),
             Some("csv") => Some(FileKind::Csv),
             Some("bin") => Some(FileKind::DataFlash),
@@ -172,15 +198,17 @@ pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, Ope
         }
     });
     match kind {
-        Some(FileKind::Tlog) => Ok(Box::new(tlog::TlogSource::open(path, opts.follow).map_err(io)?)),
+        Some(FileKind::Tlog) => Ok(Box::new(
+            tlog::TlogSource::open(path, opts.follow).map_err(io)?,
+        )),
         Some(FileKind::Csv) => Ok(Box::new(csv::CsvSource::open(path).map_err(io)?)),
-        Some(FileKind::DataFlash) => Err(OpenError::Format {
-            path: path.to_path_buf(),
-            what: "DataFlash (.bin) logs are not supported yet".into(),
-        }),
+        Some(FileKind::DataFlash) => Ok(Box::new(
+            dataflash::DataFlashSource::open(path).map_err(io)?,
+        )),
         None => Err(OpenError::Format {
             path: path.to_path_buf(),
-            what: "not a telemetry log: neither a tlog, a DataFlash log nor a CSV with a header".into(),
+            what: "not a telemetry log: neither a tlog, a DataFlash log nor a CSV with a header"
+                .into(),
         }),
     }
 }

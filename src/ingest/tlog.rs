@@ -102,7 +102,11 @@ impl<R: Read> TlogReader<R> {
     }
 
     fn problem(&self, at: u64, what: String) -> Event {
-        Event::Problem(Problem { origin: self.origin.clone(), at: Location::Byte(at), what })
+        Event::Problem(Problem {
+            origin: self.origin.clone(),
+            at: Location::Byte(at),
+            what,
+        })
     }
 
     /// Ends a run of junk: reports how much was skipped.
@@ -110,7 +114,13 @@ impl<R: Read> TlogReader<R> {
         let from = self.junk_from.take()?;
         let skipped = self.offset - from;
         self.stats.skipped_bytes += skipped;
-        Some(self.problem(from, format!("skipped {skipped} bytes that are not tlog records; resynchronised at byte {}", self.offset)))
+        Some(self.problem(
+            from,
+            format!(
+                "skipped {skipped} bytes that are not tlog records; resynchronised at byte {}",
+                self.offset
+            ),
+        ))
     }
 
     /// What the record at the current position is.
@@ -180,11 +190,22 @@ impl<R: Read> TlogReader<R> {
                     self.stats.frames += 1;
                     match decoded {
                         Ok(msg) => {
-                            return Ok(Some(Event::Message(TimedMessage { recv_us, sysid: f.sysid, compid: f.compid, msg })));
+                            return Ok(Some(Event::Message(TimedMessage {
+                                recv_us,
+                                sysid: f.sysid,
+                                compid: f.compid,
+                                msg,
+                            })));
                         }
                         Err(e) => {
                             self.stats.undecodable += 1;
-                            return Ok(Some(self.problem(at, format!("message id {} has a valid CRC but does not decode: {e}", f.msgid))));
+                            return Ok(Some(self.problem(
+                                at,
+                                format!(
+                                    "message id {} has a valid CRC but does not decode: {e}",
+                                    f.msgid
+                                ),
+                            )));
                         }
                     }
                 }

@@ -43,10 +43,19 @@ pub enum Sample {
     Value(Field, f64),
     Mode(String),
     Armed(bool),
-    Text { severity: u8, text: String },
+    Text {
+        severity: u8,
+        text: String,
+    },
     /// A request whose answer is timed: `key` is matched by a later [`Sample::Response`].
-    Request { key: String, request: String, response: &'static str },
-    Response { key: String },
+    Request {
+        key: String,
+        request: String,
+        response: &'static str,
+    },
+    Response {
+        key: String,
+    },
     /// A message of a gap-tracked type was seen.
     Seen(&'static str),
 }
@@ -95,7 +104,13 @@ impl Bucket {
                 self.sum[i] += v.to_radians().cos();
                 self.sin[i] += v.to_radians().sin();
             }
-            Combine::Max => self.sum[i] = if self.count[i] == 0 { v } else { self.sum[i].max(v) },
+            Combine::Max => {
+                self.sum[i] = if self.count[i] == 0 {
+                    v
+                } else {
+                    self.sum[i].max(v)
+                }
+            }
             Combine::Mean | Combine::Last => self.sum[i] += v,
         }
         self.last[i] = v;
@@ -112,7 +127,10 @@ impl Bucket {
             Combine::Last => self.last[i],
             Combine::Max => self.sum[i],
             Combine::AngleRad => self.sin[i].atan2(self.sum[i]),
-            Combine::AngleDeg => self.sin[i].atan2(self.sum[i]).to_degrees().rem_euclid(360.0),
+            Combine::AngleDeg => self.sin[i]
+                .atan2(self.sum[i])
+                .to_degrees()
+                .rem_euclid(360.0),
         }
     }
 }
@@ -175,7 +193,11 @@ pub struct Assembler {
 
 impl Assembler {
     pub fn new(config: AssemblerConfig) -> Assembler {
-        let rate = if config.rate_hz.is_finite() && config.rate_hz > 0.0 { config.rate_hz } else { 1.0 };
+        let rate = if config.rate_hz.is_finite() && config.rate_hz > 0.0 {
+            config.rate_hz
+        } else {
+            1.0
+        };
         Assembler {
             period: 1.0 / rate,
             clock: VehicleClock::default(),
@@ -202,6 +224,12 @@ impl Assembler {
                 row.gap_before |= std::mem::take(&mut self.gap_next);
                 out.push(row);
             }
+            Event::Samples { t, recv_t, samples } => {
+                self.advance_to(t, recv_t, out);
+                for s in samples {
+                    self.apply(t, recv_t, s);
+                }
+            }
             Event::Gap { .. } => self.gap_next = true,
             Event::Connected { .. } | Event::Problem(_) => {}
         }
@@ -226,11 +254,18 @@ impl Assembler {
         if let Some(boot_ms) = mapping::mavlink_boot_ms(&m.msg).filter(|_| self.is_vehicle(&m)) {
             if self.clock.observe_boot(boot_ms as f64 / 1000.0) {
                 self.gap_next = true;
-                self.samples.push(Sample::Text { severity: 5, text: "radd: the autopilot rebooted (its clock restarted)".into() });
+                self.samples.push(Sample::Text {
+                    severity: 5,
+                    text: "radd: the autopilot rebooted (its clock restarted)".into(),
+                });
             }
         } else if self.clock.use_receiver {
             let first = *self.clock.first_recv.get_or_insert(recv_s);
-            self.clock.now = Some(self.clock.now.map_or(recv_s - first, |n| n.max(recv_s - first)));
+            self.clock.now = Some(
+                self.clock
+                    .now
+                    .map_or(recv_s - first, |n| n.max(recv_s - first)),
+            );
         }
         let Some(t) = self.clock.now else {
             if self.waiting.len() >= MAX_WAITING {
@@ -261,7 +296,10 @@ impl Assembler {
     fn accept(&mut self, m: &TimedMessage) -> bool {
         if let MavMessage::HEARTBEAT(hb) = &m.msg {
             let is_gcs = hb.mavtype == apm::MavType::MAV_TYPE_GCS;
-            if is_gcs && !self.vehicle.gcs_sysids.contains(&m.sysid) && Some(m.sysid) != self.vehicle.sysid {
+            if is_gcs
+                && !self.vehicle.gcs_sysids.contains(&m.sysid)
+                && Some(m.sysid) != self.vehicle.sysid
+            {
                 self.vehicle.gcs_sysids.push(m.sysid);
             }
             let autopilot = hb.autopilot != apm::MavAutopilot::MAV_AUTOPILOT_INVALID;
@@ -276,7 +314,10 @@ impl Assembler {
             None => !self.vehicle.gcs_sysids.contains(&m.sysid),
         };
         // Commands sent to the vehicle come from the GCS: they are timed, not dropped.
-        own || matches!(m.msg, MavMessage::COMMAND_LONG(_) | MavMessage::COMMAND_INT(_) | MavMessage::SET_MODE(_))
+        own || matches!(
+            m.msg,
+            MavMessage::COMMAND_LONG(_) | MavMessage::COMMAND_INT(_) | MavMessage::SET_MODE(_)
+        )
     }
 
     fn is_vehicle(&self, m: &TimedMessage) -> bool {
@@ -306,23 +347,36 @@ impl Assembler {
         let from_vehicle = self.is_vehicle(m);
         let name = <MavMessage as mavlink::Message>::message_name(&m.msg);
         if from_vehicle {
-            mapping::map_values(Format::Mavlink, name, |emit| mapping::visit_mavlink(&m.msg, emit), &mut |f, v| {
-                out.push(Sample::Value(f, v))
-            });
+            mapping::map_values(
+                Format::Mavlink,
+                name,
+                |emit| mapping::visit_mavlink(&m.msg, emit),
+                &mut |f, v| out.push(Sample::Value(f, v)),
+            );
             if let Some(tracked) = GAP_TRACKED.iter().find(|n| **n == name) {
                 out.push(Sample::Seen(tracked));
             }
         }
         match &m.msg {
-            MavMessage::HEARTBEAT(hb) if from_vehicle && self.vehicle.compid.is_none_or(|c| c == m.compid) => {
+            MavMessage::HEARTBEAT(hb)
+                if from_vehicle && self.vehicle.compid.is_none_or(|c| c == m.compid) =>
+            {
                 let vehicle = self.vehicle.mavtype.unwrap_or(hb.mavtype);
                 let mode = mapping::mode_name(vehicle, hb.custom_mode);
-                out.push(Sample::Response { key: format!("mode:{}", hb.custom_mode) });
+                out.push(Sample::Response {
+                    key: format!("mode:{}", hb.custom_mode),
+                });
                 out.push(Sample::Mode(mode));
-                out.push(Sample::Armed(hb.base_mode.contains(apm::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)));
+                out.push(Sample::Armed(
+                    hb.base_mode
+                        .contains(apm::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+                ));
             }
             MavMessage::STATUSTEXT(st) if from_vehicle => {
-                out.push(Sample::Text { severity: st.severity as u8, text: crate::text::sanitize(&st.text.to_str().unwrap_or_default()) });
+                out.push(Sample::Text {
+                    severity: st.severity as u8,
+                    text: crate::text::sanitize(&st.text.to_str().unwrap_or_default()),
+                });
             }
             MavMessage::COMMAND_LONG(c) if !from_vehicle || self.vehicle.sysid.is_none() => {
                 let name = format!("{:?}", c.command);
@@ -330,25 +384,51 @@ impl Assembler {
                     let mode = c.param2 as u32;
                     out.push(Sample::Request {
                         key: format!("mode:{mode}"),
-                        request: format!("MAV_CMD_DO_SET_MODE:{}", mapping::mode_name(self.vehicle.mavtype.unwrap_or(apm::MavType::MAV_TYPE_QUADROTOR), mode)),
+                        request: format!(
+                            "MAV_CMD_DO_SET_MODE:{}",
+                            mapping::mode_name(
+                                self.vehicle
+                                    .mavtype
+                                    .unwrap_or(apm::MavType::MAV_TYPE_QUADROTOR),
+                                mode
+                            )
+                        ),
                         response: "HEARTBEAT",
                     });
                 }
-                out.push(Sample::Request { key: format!("cmd:{name}"), request: format!("COMMAND_LONG:{name}"), response: "COMMAND_ACK" });
+                out.push(Sample::Request {
+                    key: format!("cmd:{name}"),
+                    request: format!("COMMAND_LONG:{name}"),
+                    response: "COMMAND_ACK",
+                });
             }
             MavMessage::COMMAND_INT(c) if !from_vehicle || self.vehicle.sysid.is_none() => {
                 let name = format!("{:?}", c.command);
-                out.push(Sample::Request { key: format!("cmd:{name}"), request: format!("COMMAND_INT:{name}"), response: "COMMAND_ACK" });
+                out.push(Sample::Request {
+                    key: format!("cmd:{name}"),
+                    request: format!("COMMAND_INT:{name}"),
+                    response: "COMMAND_ACK",
+                });
             }
             MavMessage::SET_MODE(sm) if !from_vehicle || self.vehicle.sysid.is_none() => {
                 out.push(Sample::Request {
                     key: format!("mode:{}", sm.custom_mode),
-                    request: format!("SET_MODE:{}", mapping::mode_name(self.vehicle.mavtype.unwrap_or(apm::MavType::MAV_TYPE_QUADROTOR), sm.custom_mode)),
+                    request: format!(
+                        "SET_MODE:{}",
+                        mapping::mode_name(
+                            self.vehicle
+                                .mavtype
+                                .unwrap_or(apm::MavType::MAV_TYPE_QUADROTOR),
+                            sm.custom_mode
+                        )
+                    ),
                     response: "HEARTBEAT",
                 });
             }
             MavMessage::COMMAND_ACK(a) if from_vehicle => {
-                out.push(Sample::Response { key: format!("cmd:{:?}", a.command) });
+                out.push(Sample::Response {
+                    key: format!("cmd:{:?}", a.command),
+                });
             }
             _ => {}
         }
@@ -363,7 +443,15 @@ impl Assembler {
         match sample {
             Sample::Value(field, v) => {
                 bucket.add(field, v);
-                if matches!(field, Field::HomeLat | Field::HomeLon | Field::HomeAlt | Field::MissionSeq | Field::MissionTotal | Field::MissionReached) {
+                if matches!(
+                    field,
+                    Field::HomeLat
+                        | Field::HomeLon
+                        | Field::HomeAlt
+                        | Field::MissionSeq
+                        | Field::MissionTotal
+                        | Field::MissionReached
+                ) {
                     match self.sticky.iter_mut().find(|(f, _)| *f == field) {
                         Some(slot) => slot.1 = v,
                         None => self.sticky.push((field, v)),
@@ -373,12 +461,23 @@ impl Assembler {
             Sample::Mode(m) => self.mode = Some(m),
             Sample::Armed(a) => self.armed = Some(a),
             Sample::Text { severity, text } => bucket.events.push(TextEvent { t, severity, text }),
-            Sample::Request { key, request, response } => {
-                self.pending.entry(key).or_insert((recv_s, request, response));
+            Sample::Request {
+                key,
+                request,
+                response,
+            } => {
+                self.pending
+                    .entry(key)
+                    .or_insert((recv_s, request, response));
             }
             Sample::Response { key } => {
                 if let Some((asked, request, response)) = self.pending.remove(&key) {
-                    bucket.latencies.push(Latency { request, response: response.into(), seconds: (recv_s - asked).max(0.0), answered: true });
+                    bucket.latencies.push(Latency {
+                        request,
+                        response: response.into(),
+                        seconds: (recv_s - asked).max(0.0),
+                        answered: true,
+                    });
                 }
             }
             Sample::Seen(name) => {
@@ -419,9 +518,12 @@ impl Assembler {
                 row.set(f, v);
             }
         }
-        if let (Some(lat), Some(lon), Some(hlat), Some(hlon)) =
-            (row.get(Field::Lat), row.get(Field::Lon), row.get(Field::HomeLat), row.get(Field::HomeLon))
-        {
+        if let (Some(lat), Some(lon), Some(hlat), Some(hlon)) = (
+            row.get(Field::Lat),
+            row.get(Field::Lon),
+            row.get(Field::HomeLat),
+            row.get(Field::HomeLon),
+        ) {
             if lat != 0.0 || lon != 0.0 {
                 row.set(Field::HomeDist, ground_distance_m(lat, lon, hlat, hlon));
             }
@@ -437,7 +539,12 @@ impl Assembler {
         self.pending.retain(|_, (asked, request, response)| {
             let age = recv_now - *asked;
             if age > 0.0 {
-                row.latencies.push(Latency { request: request.clone(), response: (*response).into(), seconds: age, answered: false });
+                row.latencies.push(Latency {
+                    request: request.clone(),
+                    response: (*response).into(),
+                    seconds: age,
+                    answered: false,
+                });
             }
             age < FORGET_REQUEST_S
         });
@@ -445,9 +552,14 @@ impl Assembler {
             .iter()
             .filter_map(|name| {
                 let closed = b.gaps.get(name).copied().unwrap_or(0.0);
-                let open = self.last_seen.get(name).map_or(0.0, |seen| (end.min(self.clock.now.unwrap_or(end)) - seen).max(0.0));
+                let open = self.last_seen.get(name).map_or(0.0, |seen| {
+                    (end.min(self.clock.now.unwrap_or(end)) - seen).max(0.0)
+                });
                 let worst = closed.max(open);
-                self.last_seen.contains_key(name).then(|| MessageGap { message: (*name).to_string(), seconds: worst })
+                self.last_seen.contains_key(name).then(|| MessageGap {
+                    message: (*name).to_string(),
+                    seconds: worst,
+                })
             })
             .collect();
         gaps.sort_by(|a, b| a.message.cmp(&b.message));

@@ -147,6 +147,82 @@ table! {
     Mavlink "MISSION_CURRENT"."seq" => MissionSeq * 1.0;
     Mavlink "MISSION_CURRENT"."total" => MissionTotal * 1.0;
     Mavlink "MISSION_ITEM_REACHED"."seq" => MissionReached * 1.0;
+    Mavlink "GPS_RAW_INT"."h_acc" => GpsHAcc * MILLI;
+    Mavlink "GPS_RAW_INT"."v_acc" => GpsVAcc * MILLI;
+    // DataFlash: values arrive in the unit the log's FMTU declares (deg, m/s, Pa…);
+    // messages with an instance column are named MSG[i] and kept apart.
+    DataFlash "ATT"."Roll" => Roll * DEG;
+    DataFlash "ATT"."Pitch" => Pitch * DEG;
+    DataFlash "ATT"."Yaw" => Yaw * DEG;
+    DataFlash "ATT"."Yaw" => Heading * 1.0;
+    DataFlash "ATT"."DesRoll" => NavRoll * DEG;
+    DataFlash "ATT"."DesPitch" => NavPitch * DEG;
+    DataFlash "ATT"."DesYaw" => NavBearing * 1.0;
+    DataFlash "RATE"."R" => RollSpeed * DEG;
+    DataFlash "RATE"."P" => PitchSpeed * DEG;
+    DataFlash "RATE"."Y" => YawSpeed * DEG;
+    DataFlash "CTUN"."ThO" => Throttle * 100.0;
+    DataFlash "CTUN"."CRt" => Climb * 1.0;
+    DataFlash "POS"."Lat" => Lat * 1.0;
+    DataFlash "POS"."Lng" => Lon * 1.0;
+    DataFlash "POS"."Alt" => AltMsl * 1.0;
+    DataFlash "POS"."RelHomeAlt" => RelativeAlt * 1.0;
+    DataFlash "GPS[0]"."NSats" => SatellitesVisible * 1.0;
+    DataFlash "GPS[0]"."Status" => FixType * 1.0;
+    DataFlash "GPS[0]"."HDop" => GpsEph * 1.0;
+    DataFlash "GPS[0]"."Lat" => GpsLat * 1.0;
+    DataFlash "GPS[0]"."Lng" => GpsLon * 1.0;
+    DataFlash "GPS[0]"."Spd" => Groundspeed * 1.0;
+    DataFlash "GPA[0]"."HAcc" => GpsHAcc * 1.0;
+    DataFlash "GPA[0]"."VAcc" => GpsVAcc * 1.0;
+    DataFlash "RCIN"."C1" => Chan1Raw * 1.0;
+    DataFlash "RCIN"."C2" => Chan2Raw * 1.0;
+    DataFlash "RCIN"."C3" => Chan3Raw * 1.0;
+    DataFlash "RCIN"."C4" => Chan4Raw * 1.0;
+    DataFlash "RCOU"."C1" => Servo1 * 1.0;
+    DataFlash "RCOU"."C2" => Servo2 * 1.0;
+    DataFlash "RCOU"."C3" => Servo3 * 1.0;
+    DataFlash "RCOU"."C4" => Servo4 * 1.0;
+    DataFlash "RCOU"."C5" => Servo5 * 1.0;
+    DataFlash "RCOU"."C6" => Servo6 * 1.0;
+    DataFlash "RCOU"."C7" => Servo7 * 1.0;
+    DataFlash "RCOU"."C8" => Servo8 * 1.0;
+    DataFlash "BAT[0]"."Volt" => BatteryVoltage * 1.0;
+    DataFlash "BAT[0]"."Curr" => BatteryCurrent * 1.0;
+    DataFlash "BAT[0]"."RemPct" => BatteryRemaining * 1.0;
+    DataFlash "VIBE[0]"."VibeX" => VibrationX * 1.0;
+    DataFlash "VIBE[0]"."VibeY" => VibrationY * 1.0;
+    DataFlash "VIBE[0]"."VibeZ" => VibrationZ * 1.0;
+    DataFlash "VIBE[0]"."Clip" => Clipping0 * 1.0;
+    DataFlash "VIBE[1]"."Clip" => Clipping1 * 1.0;
+    DataFlash "VIBE[2]"."Clip" => Clipping2 * 1.0;
+    DataFlash "BARO[0]"."Press" => PressAbs * CENTI;
+    DataFlash "BARO[0]"."Temp" => BaroTemp * 1.0;
+    DataFlash "BARO[1]"."Press" => PressAbs2 * CENTI;
+    DataFlash "IMU[0]"."AccX" => Accel0X * 1.0;
+    DataFlash "IMU[0]"."AccY" => Accel0Y * 1.0;
+    DataFlash "IMU[0]"."AccZ" => Accel0Z * 1.0;
+    DataFlash "IMU[0]"."GyrX" => Gyro0X * 1.0;
+    DataFlash "IMU[0]"."GyrY" => Gyro0Y * 1.0;
+    DataFlash "IMU[0]"."GyrZ" => Gyro0Z * 1.0;
+    DataFlash "IMU[1]"."AccX" => Accel1X * 1.0;
+    DataFlash "IMU[1]"."AccY" => Accel1Y * 1.0;
+    DataFlash "IMU[1]"."AccZ" => Accel1Z * 1.0;
+    DataFlash "IMU[1]"."GyrX" => Gyro1X * 1.0;
+    DataFlash "IMU[1]"."GyrY" => Gyro1Y * 1.0;
+    DataFlash "IMU[1]"."GyrZ" => Gyro1Z * 1.0;
+    DataFlash "IMU[2]"."AccX" => Accel2X * 1.0;
+    DataFlash "IMU[2]"."AccY" => Accel2Y * 1.0;
+    DataFlash "IMU[2]"."AccZ" => Accel2Z * 1.0;
+    DataFlash "IMU[2]"."GyrX" => Gyro2X * 1.0;
+    DataFlash "IMU[2]"."GyrY" => Gyro2Y * 1.0;
+    DataFlash "IMU[2]"."GyrZ" => Gyro2Z * 1.0;
+    DataFlash "AHR2"."Roll" => Ahrs2Roll * DEG;
+    DataFlash "AHR2"."Pitch" => Ahrs2Pitch * DEG;
+    DataFlash "AHR2"."Alt" => Ahrs2Alt * 1.0;
+    DataFlash "ORGN[1]"."Lat" => HomeLat * 1.0;
+    DataFlash "ORGN[1]"."Lng" => HomeLon * 1.0;
+    DataFlash "ORGN[1]"."Alt" => HomeAlt * 1.0;
 }
 
 type Lookup = HashMap<(Format, &'static str), Vec<(&'static str, Field, f64)>>;
@@ -156,15 +232,41 @@ fn lookup() -> &'static Lookup {
     LOOKUP.get_or_init(|| {
         let mut map: Lookup = HashMap::new();
         for b in BINDINGS {
-            map.entry((b.format, b.message)).or_default().push((b.key, b.field, b.scale));
+            map.entry((b.format, b.message))
+                .or_default()
+                .push((b.key, b.field, b.scale));
         }
         map
     })
 }
 
 /// The bindings of one message, resolved once per message type by the caller.
-pub fn bindings_for(format: Format, message: &'static str) -> Option<&'static [(&'static str, Field, f64)]> {
+pub fn bindings_for(
+    format: Format,
+    message: &'static str,
+) -> Option<&'static [(&'static str, Field, f64)]> {
     lookup().get(&(format, message)).map(Vec::as_slice)
+}
+
+/// The bindings of a message named at run time (DataFlash `IMU[1]`), for readers that
+/// resolve them once per message type and instance.
+pub fn bindings_named(format: Format, message: &str) -> Vec<(&'static str, Field, f64)> {
+    BINDINGS
+        .iter()
+        .filter(|b| b.format == format && b.message == message)
+        .map(|b| (b.key, b.field, b.scale))
+        .collect()
+}
+
+/// Whether any binding names this message, with or without an instance (`IMU` covers
+/// `IMU[0]`, `IMU[1]`…).
+pub fn has_bindings_for_message(format: Format, base: &str) -> bool {
+    BINDINGS.iter().any(|b| {
+        b.format == format
+            && b.message.strip_prefix(base).is_some_and(|rest| {
+                rest.is_empty() || (rest.starts_with('[') && rest.ends_with(']'))
+            })
+    })
 }
 
 /// Applies the table to one message whose values are read by `visit`.
@@ -241,6 +343,13 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
             }
             emit("lat", m.lat as f64);
             emit("lon", m.lon as f64);
+            // ArduPilot sends 0 when the receiver does not report an accuracy.
+            if m.h_acc > 0 {
+                emit("h_acc", m.h_acc as f64);
+            }
+            if m.v_acc > 0 {
+                emit("v_acc", m.v_acc as f64);
+            }
         }
         M::SYS_STATUS(m) => {
             use apm::MavSysStatusSensor as S;
@@ -254,9 +363,36 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
                 emit("battery_remaining", m.battery_remaining as f64);
             }
             let sets = [
-                (m.onboard_control_sensors_present, ["gyro_present", "accel_present", "mag_present", "baro_present", "gps_present"]),
-                (m.onboard_control_sensors_enabled, ["gyro_enabled", "accel_enabled", "mag_enabled", "baro_enabled", "gps_enabled"]),
-                (m.onboard_control_sensors_health, ["gyro_healthy", "accel_healthy", "mag_healthy", "baro_healthy", "gps_healthy"]),
+                (
+                    m.onboard_control_sensors_present,
+                    [
+                        "gyro_present",
+                        "accel_present",
+                        "mag_present",
+                        "baro_present",
+                        "gps_present",
+                    ],
+                ),
+                (
+                    m.onboard_control_sensors_enabled,
+                    [
+                        "gyro_enabled",
+                        "accel_enabled",
+                        "mag_enabled",
+                        "baro_enabled",
+                        "gps_enabled",
+                    ],
+                ),
+                (
+                    m.onboard_control_sensors_health,
+                    [
+                        "gyro_healthy",
+                        "accel_healthy",
+                        "mag_healthy",
+                        "baro_healthy",
+                        "gps_healthy",
+                    ],
+                ),
             ];
             let sensors = [
                 S::MAV_SYS_STATUS_SENSOR_3D_GYRO,
@@ -330,7 +466,15 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
     }
 }
 
-fn imu(emit: &mut dyn FnMut(&'static str, f64), ax: i16, ay: i16, az: i16, gx: i16, gy: i16, gz: i16) {
+fn imu(
+    emit: &mut dyn FnMut(&'static str, f64),
+    ax: i16,
+    ay: i16,
+    az: i16,
+    gx: i16,
+    gy: i16,
+    gz: i16,
+) {
     emit("xacc", ax as f64);
     emit("yacc", ay as f64);
     emit("zacc", az as f64);
@@ -363,7 +507,9 @@ pub fn mode_name(vehicle: apm::MavType, custom_mode: u32) -> String {
     use num_traits::FromPrimitive;
     let named = match vehicle {
         T::MAV_TYPE_FIXED_WING => apm::PlaneMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
-        T::MAV_TYPE_GROUND_ROVER | T::MAV_TYPE_SURFACE_BOAT => apm::RoverMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
+        T::MAV_TYPE_GROUND_ROVER | T::MAV_TYPE_SURFACE_BOAT => {
+            apm::RoverMode::from_u32(custom_mode).map(|m| format!("{m:?}"))
+        }
         T::MAV_TYPE_SUBMARINE => apm::SubMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
         _ => apm::CopterMode::from_u32(custom_mode).map(|m| format!("{m:?}")),
     };
@@ -388,7 +534,8 @@ mod tests {
         for b in BINDINGS.iter().filter(|b| b.format == Format::Mavlink) {
             let id = <MavMessage as mavlink::Message>::message_id_from_name(b.message)
                 .unwrap_or_else(|| panic!("{} is not a MAVLink message", b.message));
-            let msg = <MavMessage as mavlink::Message>::default_message_from_id(id).expect("default message");
+            let msg = <MavMessage as mavlink::Message>::default_message_from_id(id)
+                .expect("default message");
             let mut seen = false;
             visit_mavlink(&msg, &mut |k, _| seen |= k == b.key);
             assert!(seen, "{}.{} is never emitted", b.message, b.key);

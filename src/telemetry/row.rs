@@ -49,10 +49,18 @@ impl Phase {
         let norm: String = s
             .trim()
             .chars()
-            .map(|c| if c == '_' || c == '-' { ' ' } else { c.to_ascii_uppercase() })
+            .map(|c| {
+                if c == '_' || c == '-' {
+                    ' '
+                } else {
+                    c.to_ascii_uppercase()
+                }
+            })
             .collect();
         match norm.as_str() {
-            "INITIALISATION" | "INITIALIZATION" | "STABILISE" | "STABILIZE" => Some(Phase::Initialisation),
+            "INITIALISATION" | "INITIALIZATION" | "STABILISE" | "STABILIZE" => {
+                Some(Phase::Initialisation)
+            }
             "TAKEOFF" => Some(Phase::Takeoff),
             "ON MISSION" => Some(Phase::OnMission),
             "RETURN TO ORIGIN" => Some(Phase::ReturnToOrigin),
