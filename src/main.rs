@@ -126,7 +126,7 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     if let Some(w) = csv.as_mut() {
         w.write_record(output::csv_header())?;
     }
-    while let Some(item) = stream.next() {
+    for item in stream.by_ref() {
         if radd::stop_requested() {
             break;
         }

@@ -225,6 +225,8 @@ impl Source for CsvSource {
         if let Some(ev) = self.pending.pop() {
             return Some(ev);
         }
+        // Every arm returns: the loop only gives the early returns one shape.
+        #[allow(clippy::never_loop)]
         loop {
             if self.finished {
                 return None;

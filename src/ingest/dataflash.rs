@@ -816,7 +816,7 @@ impl<R: Read> DataFlashReader<R> {
                     // (items 0, 1, 2… at one time) and again when an item starts.
                     let us = (t * 1e6) as u64;
                     let dump = match (self.last_cmd, num) {
-                        (_, Some(n)) if n == 0.0 => true,
+                        (_, Some(0.0)) => true,
                         (Some((last_us, last_n)), Some(n)) => {
                             last_us.abs_diff(us) < 1000 && n == last_n + 1.0
                         }

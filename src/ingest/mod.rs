@@ -53,6 +53,8 @@ impl fmt::Display for Problem {
 }
 
 /// What a source yields.
+// MAVLink messages are nearly every event: boxing them would allocate for each one.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Event {
     Message(TimedMessage),

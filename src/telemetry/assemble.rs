@@ -375,7 +375,7 @@ impl Assembler {
             MavMessage::STATUSTEXT(st) if from_vehicle => {
                 out.push(Sample::Text {
                     severity: st.severity as u8,
-                    text: crate::text::sanitize(&st.text.to_str().unwrap_or_default()),
+                    text: crate::text::sanitize(st.text.to_str().unwrap_or_default()),
                 });
             }
             MavMessage::COMMAND_LONG(c) if !from_vehicle || self.vehicle.sysid.is_none() => {
@@ -588,7 +588,7 @@ mod tests {
         b.add(Field::Heading, 350.0);
         b.add(Field::Heading, 10.0);
         let h = b.value(Field::Heading.index());
-        assert!(h < 0.5 || h > 359.5, "{h}");
+        assert!(!(0.5..=359.5).contains(&h), "{h}");
         b.add(Field::Yaw, 3.1);
         b.add(Field::Yaw, -3.1);
         assert!(b.value(Field::Yaw.index()).abs() > 3.1);

@@ -79,8 +79,8 @@ fields! {
     GpsEph = "gps_eph", "m", Mean, "GPS 1 horizontal dilution (GPS_RAW_INT eph/100)";
     GpsLat = "gps_lat", "deg", Mean, "raw GPS 1 latitude (GPS_RAW_INT)";
     GpsLon = "gps_lon", "deg", Mean, "raw GPS 1 longitude (GPS_RAW_INT)";
-    GpsHAcc = "gps_hacc", "m", Mean, "GPS 1 horizontal position accuracy (GPS_RAW_INT h_acc, DataFlash GPA HAcc)";
-    GpsVAcc = "gps_vacc", "m", Mean, "GPS 1 vertical position accuracy (GPS_RAW_INT v_acc, DataFlash GPA VAcc)";
+    GpsHAcc = "gps_hacc", "m", Mean, "GPS 1 horizontal position accuracy (DataFlash GPA HAcc)";
+    GpsVAcc = "gps_vacc", "m", Mean, "GPS 1 vertical position accuracy (DataFlash GPA VAcc)";
     BatteryVoltage = "battery_voltage", "V", Mean, "battery voltage (SYS_STATUS)";
     BatteryCurrent = "battery_current", "A", Mean, "battery current (SYS_STATUS)";
     BatteryRemaining = "battery_remaining", "%", Last, "battery remaining (SYS_STATUS)";

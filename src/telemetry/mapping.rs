@@ -147,8 +147,6 @@ table! {
     Mavlink "MISSION_CURRENT"."seq" => MissionSeq * 1.0;
     Mavlink "MISSION_CURRENT"."total" => MissionTotal * 1.0;
     Mavlink "MISSION_ITEM_REACHED"."seq" => MissionReached * 1.0;
-    Mavlink "GPS_RAW_INT"."h_acc" => GpsHAcc * MILLI;
-    Mavlink "GPS_RAW_INT"."v_acc" => GpsVAcc * MILLI;
     // DataFlash: values arrive in the unit the log's FMTU declares (deg, m/s, Pa…);
     // messages with an instance column are named MSG[i] and kept apart.
     DataFlash "ATT"."Roll" => Roll * DEG;
@@ -343,13 +341,6 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
             }
             emit("lat", m.lat as f64);
             emit("lon", m.lon as f64);
-            // ArduPilot sends 0 when the receiver does not report an accuracy.
-            if m.h_acc > 0 {
-                emit("h_acc", m.h_acc as f64);
-            }
-            if m.v_acc > 0 {
-                emit("v_acc", m.v_acc as f64);
-            }
         }
         M::SYS_STATUS(m) => {
             use apm::MavSysStatusSensor as S;
