@@ -7,8 +7,10 @@
 //! - roll and pitch: 95 % of rows within 0.05 rad (≈ 3°), every row within 0.15 rad;
 //! - altitude above home: 95 % within 0.5 m, every row within 1 m;
 //! - throttle: 95 % within 2 percentage points, every row within 10.
+//!
 //! Measured (notes/dataflash.md): normal_01 max 0.017 rad, 0.11 m, 2.1 %;
 //! motor_failure_crash_01 max 0.089 rad (the tumble), 0.50 m, 6.8 %.
+//!
 //! Phases: same sequence, each boundary within 2 s.
 
 use std::path::Path;
