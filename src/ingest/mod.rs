@@ -2,6 +2,7 @@
 //! becomes one stream of [`Event`]s from a [`Source`].
 
 pub mod csv;
+pub mod dataflash;
 pub mod frame;
 pub mod live;
 pub mod tlog;
@@ -60,6 +61,13 @@ pub enum Event {
     Message(TimedMessage),
     /// A source that already delivers rows (the paper's CSV).
     Row(Box<Row>),
+    /// What one record of a non-MAVLink log said (DataFlash), already in the row's terms,
+    /// at vehicle time `t` (s since boot) and receiver time `recv_t` (s).
+    Samples {
+        t: f64,
+        recv_t: f64,
+        samples: Vec<crate::telemetry::assemble::Sample>,
+    },
     /// Data may be missing from here: the link dropped, or bytes were skipped.
     Gap {
         reason: String,
@@ -194,10 +202,9 @@ pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, Ope
             tlog::TlogSource::open(path, opts.follow).map_err(io)?,
         )),
         Some(FileKind::Csv) => Ok(Box::new(csv::CsvSource::open(path).map_err(io)?)),
-        Some(FileKind::DataFlash) => Err(OpenError::Format {
-            path: path.to_path_buf(),
-            what: "DataFlash (.bin) logs are not supported yet".into(),
-        }),
+        Some(FileKind::DataFlash) => Ok(Box::new(
+            dataflash::DataFlashSource::open(path).map_err(io)?,
+        )),
         None => Err(OpenError::Format {
             path: path.to_path_buf(),
             what: "not a telemetry log: neither a tlog, a DataFlash log nor a CSV with a header"

@@ -224,6 +224,12 @@ impl Assembler {
                 row.gap_before |= std::mem::take(&mut self.gap_next);
                 out.push(row);
             }
+            Event::Samples { t, recv_t, samples } => {
+                self.advance_to(t, recv_t, out);
+                for s in samples {
+                    self.apply(t, recv_t, s);
+                }
+            }
             Event::Gap { .. } => self.gap_next = true,
             Event::Connected { .. } | Event::Problem(_) => {}
         }

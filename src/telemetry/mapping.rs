@@ -147,6 +147,80 @@ table! {
     Mavlink "MISSION_CURRENT"."seq" => MissionSeq * 1.0;
     Mavlink "MISSION_CURRENT"."total" => MissionTotal * 1.0;
     Mavlink "MISSION_ITEM_REACHED"."seq" => MissionReached * 1.0;
+    // DataFlash: values arrive in the unit the log's FMTU declares (deg, m/s, Pa…);
+    // messages with an instance column are named MSG[i] and kept apart.
+    DataFlash "ATT"."Roll" => Roll * DEG;
+    DataFlash "ATT"."Pitch" => Pitch * DEG;
+    DataFlash "ATT"."Yaw" => Yaw * DEG;
+    DataFlash "ATT"."Yaw" => Heading * 1.0;
+    DataFlash "ATT"."DesRoll" => NavRoll * DEG;
+    DataFlash "ATT"."DesPitch" => NavPitch * DEG;
+    DataFlash "ATT"."DesYaw" => NavBearing * 1.0;
+    DataFlash "RATE"."R" => RollSpeed * DEG;
+    DataFlash "RATE"."P" => PitchSpeed * DEG;
+    DataFlash "RATE"."Y" => YawSpeed * DEG;
+    DataFlash "CTUN"."ThO" => Throttle * 100.0;
+    DataFlash "CTUN"."CRt" => Climb * 1.0;
+    DataFlash "POS"."Lat" => Lat * 1.0;
+    DataFlash "POS"."Lng" => Lon * 1.0;
+    DataFlash "POS"."Alt" => AltMsl * 1.0;
+    DataFlash "POS"."RelHomeAlt" => RelativeAlt * 1.0;
+    DataFlash "GPS[0]"."NSats" => SatellitesVisible * 1.0;
+    DataFlash "GPS[0]"."Status" => FixType * 1.0;
+    DataFlash "GPS[0]"."HDop" => GpsEph * 1.0;
+    DataFlash "GPS[0]"."Lat" => GpsLat * 1.0;
+    DataFlash "GPS[0]"."Lng" => GpsLon * 1.0;
+    DataFlash "GPS[0]"."Spd" => Groundspeed * 1.0;
+    DataFlash "GPA[0]"."HAcc" => GpsHAcc * 1.0;
+    DataFlash "GPA[0]"."VAcc" => GpsVAcc * 1.0;
+    DataFlash "RCIN"."C1" => Chan1Raw * 1.0;
+    DataFlash "RCIN"."C2" => Chan2Raw * 1.0;
+    DataFlash "RCIN"."C3" => Chan3Raw * 1.0;
+    DataFlash "RCIN"."C4" => Chan4Raw * 1.0;
+    DataFlash "RCOU"."C1" => Servo1 * 1.0;
+    DataFlash "RCOU"."C2" => Servo2 * 1.0;
+    DataFlash "RCOU"."C3" => Servo3 * 1.0;
+    DataFlash "RCOU"."C4" => Servo4 * 1.0;
+    DataFlash "RCOU"."C5" => Servo5 * 1.0;
+    DataFlash "RCOU"."C6" => Servo6 * 1.0;
+    DataFlash "RCOU"."C7" => Servo7 * 1.0;
+    DataFlash "RCOU"."C8" => Servo8 * 1.0;
+    DataFlash "BAT[0]"."Volt" => BatteryVoltage * 1.0;
+    DataFlash "BAT[0]"."Curr" => BatteryCurrent * 1.0;
+    DataFlash "BAT[0]"."RemPct" => BatteryRemaining * 1.0;
+    DataFlash "VIBE[0]"."VibeX" => VibrationX * 1.0;
+    DataFlash "VIBE[0]"."VibeY" => VibrationY * 1.0;
+    DataFlash "VIBE[0]"."VibeZ" => VibrationZ * 1.0;
+    DataFlash "VIBE[0]"."Clip" => Clipping0 * 1.0;
+    DataFlash "VIBE[1]"."Clip" => Clipping1 * 1.0;
+    DataFlash "VIBE[2]"."Clip" => Clipping2 * 1.0;
+    DataFlash "BARO[0]"."Press" => PressAbs * CENTI;
+    DataFlash "BARO[0]"."Temp" => BaroTemp * 1.0;
+    DataFlash "BARO[1]"."Press" => PressAbs2 * CENTI;
+    DataFlash "IMU[0]"."AccX" => Accel0X * 1.0;
+    DataFlash "IMU[0]"."AccY" => Accel0Y * 1.0;
+    DataFlash "IMU[0]"."AccZ" => Accel0Z * 1.0;
+    DataFlash "IMU[0]"."GyrX" => Gyro0X * 1.0;
+    DataFlash "IMU[0]"."GyrY" => Gyro0Y * 1.0;
+    DataFlash "IMU[0]"."GyrZ" => Gyro0Z * 1.0;
+    DataFlash "IMU[1]"."AccX" => Accel1X * 1.0;
+    DataFlash "IMU[1]"."AccY" => Accel1Y * 1.0;
+    DataFlash "IMU[1]"."AccZ" => Accel1Z * 1.0;
+    DataFlash "IMU[1]"."GyrX" => Gyro1X * 1.0;
+    DataFlash "IMU[1]"."GyrY" => Gyro1Y * 1.0;
+    DataFlash "IMU[1]"."GyrZ" => Gyro1Z * 1.0;
+    DataFlash "IMU[2]"."AccX" => Accel2X * 1.0;
+    DataFlash "IMU[2]"."AccY" => Accel2Y * 1.0;
+    DataFlash "IMU[2]"."AccZ" => Accel2Z * 1.0;
+    DataFlash "IMU[2]"."GyrX" => Gyro2X * 1.0;
+    DataFlash "IMU[2]"."GyrY" => Gyro2Y * 1.0;
+    DataFlash "IMU[2]"."GyrZ" => Gyro2Z * 1.0;
+    DataFlash "AHR2"."Roll" => Ahrs2Roll * DEG;
+    DataFlash "AHR2"."Pitch" => Ahrs2Pitch * DEG;
+    DataFlash "AHR2"."Alt" => Ahrs2Alt * 1.0;
+    DataFlash "ORGN[1]"."Lat" => HomeLat * 1.0;
+    DataFlash "ORGN[1]"."Lng" => HomeLon * 1.0;
+    DataFlash "ORGN[1]"."Alt" => HomeAlt * 1.0;
 }
 
 type Lookup = HashMap<(Format, &'static str), Vec<(&'static str, Field, f64)>>;
@@ -170,6 +244,27 @@ pub fn bindings_for(
     message: &'static str,
 ) -> Option<&'static [(&'static str, Field, f64)]> {
     lookup().get(&(format, message)).map(Vec::as_slice)
+}
+
+/// The bindings of a message named at run time (DataFlash `IMU[1]`), for readers that
+/// resolve them once per message type and instance.
+pub fn bindings_named(format: Format, message: &str) -> Vec<(&'static str, Field, f64)> {
+    BINDINGS
+        .iter()
+        .filter(|b| b.format == format && b.message == message)
+        .map(|b| (b.key, b.field, b.scale))
+        .collect()
+}
+
+/// Whether any binding names this message, with or without an instance (`IMU` covers
+/// `IMU[0]`, `IMU[1]`…).
+pub fn has_bindings_for_message(format: Format, base: &str) -> bool {
+    BINDINGS.iter().any(|b| {
+        b.format == format
+            && b.message.strip_prefix(base).is_some_and(|rest| {
+                rest.is_empty() || (rest.starts_with('[') && rest.ends_with(']'))
+            })
+    })
 }
 
 /// Applies the table to one message whose values are read by `visit`.
