@@ -37,6 +37,26 @@ struct SourceArgs {
     /// Do not ask a live vehicle for message streams.
     #[arg(long)]
     no_request: bool,
+    /// End a live link after it has been down this many seconds (`forever`: never).
+    #[arg(long, value_name = "SECONDS", default_value = "10", value_parser = parse_reconnect_for)]
+    reconnect_for: ReconnectFor,
+}
+
+#[derive(Clone, Copy)]
+struct ReconnectFor(Option<std::time::Duration>);
+
+fn parse_reconnect_for(s: &str) -> Result<ReconnectFor, String> {
+    if s == "forever" {
+        return Ok(ReconnectFor(None));
+    }
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds (or `forever`)"))?;
+    if v.is_finite() && (0.0..=1e6).contains(&v) {
+        Ok(ReconnectFor(Some(std::time::Duration::from_secs_f64(v))))
+    } else {
+        Err("give 0 to 1000000 seconds, or `forever`".into())
+    }
 }
 
 #[derive(clap::Args)]
@@ -83,9 +103,14 @@ fn main() -> ExitCode {
 }
 
 fn open_stream(src: &SourceArgs) -> anyhow::Result<RowStream> {
+    let link = ingest::live::LinkOptions {
+        give_up_after: src.reconnect_for.0,
+        ..Default::default()
+    };
     let opts = OpenOptions {
         follow: src.follow,
         no_request: src.no_request,
+        link,
     };
     let source = ingest::open(&src.source, &opts)?;
     Ok(RowStream::new(

@@ -89,6 +89,10 @@ pub trait Source: Send {
     /// A short, safe name for the source (file name or address).
     fn describe(&self) -> String;
     fn stats(&self) -> SourceStats;
+    /// Sending side of a live link (to answer the vehicle); `None` for files.
+    fn link(&self) -> Option<live::LinkHandle> {
+        None
+    }
 }
 
 /// The kind of a recorded file, found from its first bytes rather than its name.
@@ -106,6 +110,8 @@ pub struct OpenOptions {
     pub follow: bool,
     /// Do not ask a live vehicle for streams (no SET_MESSAGE_INTERVAL/REQUEST_DATA_STREAM).
     pub no_request: bool,
+    /// Ids, heartbeat and reconnection of live links.
+    pub link: live::LinkOptions,
 }
 
 /// Error opening a source: names what could not be opened and why.

@@ -188,6 +188,9 @@ pub struct Assembler {
     pending: HashMap<String, (f64, String, &'static str)>,
     last_seen: HashMap<&'static str, f64>,
     gap_next: bool,
+    /// The row that was open when a gap began: it holds data from before the gap, so the
+    /// mark goes to the row after it unless data from after the gap lands in it too.
+    gap_held: Option<i64>,
     samples: Vec<Sample>,
 }
 
@@ -210,6 +213,7 @@ impl Assembler {
             pending: HashMap::new(),
             last_seen: HashMap::new(),
             gap_next: false,
+            gap_held: None,
             samples: Vec::new(),
         }
     }
@@ -224,7 +228,7 @@ impl Assembler {
                 row.gap_before |= std::mem::take(&mut self.gap_next);
                 out.push(row);
             }
-            Event::Gap { .. } => self.gap_next = true,
+            Event::Gap { .. } => self.mark_gap(),
             Event::Connected { .. } | Event::Problem(_) => {}
         }
     }
@@ -247,7 +251,7 @@ impl Assembler {
         }
         if let Some(boot_ms) = mapping::mavlink_boot_ms(&m.msg).filter(|_| self.is_vehicle(&m)) {
             if self.clock.observe_boot(boot_ms as f64 / 1000.0) {
-                self.gap_next = true;
+                self.mark_gap();
                 self.samples.push(Sample::Text {
                     severity: 5,
                     text: "radd: the autopilot rebooted (its clock restarted)".into(),
@@ -314,6 +318,13 @@ impl Assembler {
         )
     }
 
+    /// Data may be missing from here on: the next row to hold data from after this point
+    /// gets `gap_before`.
+    fn mark_gap(&mut self) {
+        self.gap_next = true;
+        self.gap_held = self.bucket.as_ref().map(|b| b.index);
+    }
+
     fn is_vehicle(&self, m: &TimedMessage) -> bool {
         self.vehicle.sysid.is_none_or(|id| id == m.sysid)
     }
@@ -324,6 +335,9 @@ impl Assembler {
             self.flush(out);
         }
         let bucket = self.bucket.get_or_insert_with(|| Bucket::new(index));
+        if self.gap_held == Some(index) {
+            self.gap_held = None;
+        }
         bucket.messages += 1;
         bucket.recv_t = recv_s;
         let mut samples = std::mem::take(&mut self.samples);
@@ -492,6 +506,9 @@ impl Assembler {
             self.flush(out);
         }
         let b = self.bucket.get_or_insert_with(|| Bucket::new(index));
+        if self.gap_held == Some(index) {
+            self.gap_held = None;
+        }
         b.messages += 1;
         b.recv_t = recv_s;
         self.clock.now = Some(self.clock.now.map_or(t, |n| n.max(t)));
@@ -558,7 +575,11 @@ impl Assembler {
             .collect();
         gaps.sort_by(|a, b| a.message.cmp(&b.message));
         row.gaps = gaps;
-        row.gap_before = std::mem::take(&mut self.gap_next);
+        if self.gap_held == Some(b.index) {
+            self.gap_held = None;
+        } else {
+            row.gap_before = std::mem::take(&mut self.gap_next);
+        }
         out.push(row);
     }
 }
@@ -586,6 +607,60 @@ mod tests {
         b.add(Field::Yaw, 3.1);
         b.add(Field::Yaw, -3.1);
         assert!(b.value(Field::Yaw.index()).abs() > 3.1);
+    }
+
+    fn attitude(boot_ms: u32) -> Event {
+        Event::Message(TimedMessage {
+            recv_us: boot_ms as u64 * 1000,
+            sysid: 1,
+            compid: 1,
+            msg: MavMessage::ATTITUDE(apm::ATTITUDE_DATA {
+                time_boot_ms: boot_ms,
+                ..Default::default()
+            }),
+        })
+    }
+
+    fn gap_marks(events: Vec<Event>) -> Vec<(f64, bool)> {
+        let mut a = Assembler::new(AssemblerConfig::default());
+        let mut rows = Vec::new();
+        for e in events {
+            a.push(e, &mut rows);
+        }
+        a.finish(&mut rows);
+        rows.iter().map(|r| (r.t, r.gap_before)).collect()
+    }
+
+    #[test]
+    fn a_gap_marks_the_first_row_after_it() {
+        let gap = || Event::Gap {
+            reason: "link dropped".into(),
+        };
+        // The row open at the drop holds only data from before it: the next row is marked.
+        let marks = gap_marks(vec![
+            attitude(1000),
+            attitude(2100),
+            attitude(2500),
+            gap(),
+            attitude(7200),
+            attitude(8100),
+        ]);
+        assert_eq!(
+            marks,
+            [(1.0, false), (2.0, false), (7.0, true), (8.0, false)]
+        );
+        // Data from after the gap in the open row: that row spans the gap.
+        let marks = gap_marks(vec![
+            attitude(1000),
+            attitude(2100),
+            gap(),
+            attitude(2900),
+            attitude(3100),
+        ]);
+        assert_eq!(marks, [(1.0, false), (2.0, true), (3.0, false)]);
+        // A gap at the very end marks nothing.
+        let marks = gap_marks(vec![attitude(1000), attitude(2100), gap()]);
+        assert_eq!(marks, [(1.0, false), (2.0, false)]);
     }
 
     #[test]
