@@ -3,12 +3,15 @@
 links that radd's authors did not write the MAVLink side of (pymavlink, ArduPilot's own
 Python MAVLink, reads the log, parses what radd sends back and checks its CRCs).
 
-    serve_tlog.py LOG --port PORT [--speed 20] [--from-boot-ms MS] [--received FILE]
+    serve_tlog.py LOG --port PORT [--speed 20] [--from-boot-ms MS] [--pause-at-boot-ms MS]
+                  [--received FILE]
 
 Listens on 127.0.0.1:PORT, prints "listening PORT" once ready, takes one client, and
 writes every frame of the log as recorded (same bytes, MAVLink 1 or 2), paced by the
 log's timestamps divided by --speed. --from-boot-ms starts at the first message whose
 time_boot_ms is at least MS, so a restarted server goes on later in the same flight.
+--pause-at-boot-ms stops sending (connection still open) before the first message at or
+after MS and prints "paused at MS": a test then kills the server at a known point.
 Each message the client sends is written to --received as a JSON line. Exits when the
 log is done (closing the connection) or the client leaves.
 """
@@ -74,6 +77,7 @@ def main():
     ap.add_argument("--port", type=int, required=True)
     ap.add_argument("--speed", type=float, default=1.0)
     ap.add_argument("--from-boot-ms", type=int, default=None)
+    ap.add_argument("--pause-at-boot-ms", type=int, default=None)
     ap.add_argument("--received", default=None)
     args = ap.parse_args()
 
@@ -96,7 +100,11 @@ def main():
     ts0 = records[0][0] if records else 0.0
     sent = 0
     try:
-        for ts, _, buf in records:
+        for ts, boot_ms, buf in records:
+            if args.pause_at_boot_ms is not None and boot_ms is not None and boot_ms >= args.pause_at_boot_ms:
+                print(f"paused at {boot_ms}", flush=True)
+                while True:
+                    time.sleep(3600)
             delay = t0 + (ts - ts0) / args.speed - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
