@@ -46,6 +46,11 @@ impl RowStream {
         self.source.stats()
     }
 
+    /// The live link under the stream, to send on (STATUSTEXT back to the vehicle).
+    pub fn link(&self) -> Option<crate::ingest::live::LinkHandle> {
+        self.source.link()
+    }
+
     /// Rows produced so far.
     pub fn rows(&self) -> u64 {
         self.rows
