@@ -443,8 +443,34 @@ fn udpin_answers_whoever_speaks_and_marks_silence() {
     let (n, _) = vehicle.recv_from(&mut buf).unwrap();
     let sent = parse_all(&buf[..n]);
     assert!(matches!(sent[0].3, MavMessage::HEARTBEAT(_)), "{sent:?}");
-    // Silence: a gap after 3 s, and (no waiting asked for) the end.
+    // A second sender on the port is data, not a new peer: radd keeps answering the first.
+    let other = UdpSocket::bind("127.0.0.1:0").unwrap();
+    other
+        .set_read_timeout(Some(Duration::from_millis(1500)))
+        .unwrap();
+    other
+        .send_to(
+            &frame(MavlinkVersion::V2, 0, &attitude(11)),
+            ("127.0.0.1", port),
+        )
+        .unwrap();
     let started = Instant::now();
+    let seen = events.until(Duration::from_secs(3), "ATTITUDE", |e| {
+        is_message(e, "ATTITUDE")
+    });
+    assert!(
+        !seen.iter().any(|e| matches!(e, Event::Connected { .. })),
+        "{seen:?}"
+    );
+    assert!(
+        other.recv_from(&mut buf).is_err(),
+        "radd answered the second sender"
+    );
+    assert!(
+        vehicle.recv_from(&mut buf).is_ok(),
+        "radd stopped answering its peer"
+    );
+    // Silence: a gap 3 s after the last datagram, and (no waiting asked for) the end.
     let rest = events.ends_within(Duration::from_secs(6));
     assert!(
         rest.iter()

@@ -310,7 +310,11 @@ impl Shared {
             component_id: self.own.1,
             sequence: out.seq,
         };
-        let version = out.version;
+        // MAVLink 1 cannot carry an id above 255: such a message goes out as MAVLink 2.
+        let version = match out.version {
+            MavlinkVersion::V1 if mavlink::Message::message_id(msg) > 255 => MavlinkVersion::V2,
+            v => v,
+        };
         let w = out.writer.as_mut().ok_or(SendError::NotConnected)?;
         match version {
             MavlinkVersion::V2 => {
@@ -817,7 +821,10 @@ impl Ctx {
                     }
                     self.stats.bytes += n as u64;
                     last_data = Some(Instant::now());
-                    if !up || peer != Some(from) {
+                    // The first sender while the link is down becomes the peer; others on
+                    // the same port (a router, a companion computer) are only data, so
+                    // they cannot make the link flap or take radd's answers.
+                    if !up {
                         if target.is_none() {
                             match writer(from, false) {
                                 Ok(w) => self.install(w, &from.to_string()),
