@@ -573,3 +573,39 @@ fn bad_addresses_fail_at_open_naming_the_problem() {
     let e = err("tcp:no-such-host.invalid:5760");
     assert!(e.contains("no-such-host.invalid"), "{e}");
 }
+
+#[test]
+fn a_silent_tcp_peer_is_a_gap_and_then_the_end() {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let give_up = Duration::from_millis(500);
+    let events = Events::open(
+        &format!("tcp:127.0.0.1:{port}"),
+        &opts(Some(give_up), false),
+    );
+    let (mut vehicle, _) = listener.accept().unwrap();
+    vehicle
+        .write_all(&frame(MavlinkVersion::V2, 0, &vehicle_heartbeat()))
+        .unwrap();
+    events.until(Duration::from_secs(3), "HEARTBEAT", |e| {
+        is_message(e, "HEARTBEAT")
+    });
+    let quiet = Instant::now();
+    // The connection stays open; the vehicle just says nothing more.
+    let rest = events.ends_within(Duration::from_secs(8));
+    let took = quiet.elapsed();
+    assert!(
+        matches!(&rest[0], Event::Gap { reason } if reason.contains("no data")),
+        "{rest:?}"
+    );
+    assert!(
+        rest.iter()
+            .any(|e| matches!(e, Event::Problem(p) if p.what.contains("giving up"))),
+        "{rest:?}"
+    );
+    assert!(took >= Duration::from_millis(3400), "ended after {took:?}");
+    // It gave up rather than reconnecting to the peer that is still there.
+    listener.set_nonblocking(true).unwrap();
+    assert!(listener.accept().is_err(), "radd reconnected");
+    drop(vehicle);
+}

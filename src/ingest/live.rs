@@ -600,7 +600,17 @@ impl Ctx {
                             marked,
                         } => {
                             down_since = since;
-                            if !marked && !self.emit(Event::Gap { reason }) {
+                            if !marked
+                                && !self.emit(Event::Gap {
+                                    reason: reason.clone(),
+                                })
+                            {
+                                return;
+                            }
+                            // Down long enough already (silence, or no waiting asked for):
+                            // a peer that is up but says nothing is not worth reconnecting.
+                            if self.give_up.is_some_and(|g| down_since.elapsed() >= g) {
+                                self.gave_up(format!("link down ({reason})"));
                                 return;
                             }
                         }
