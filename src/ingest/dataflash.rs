@@ -345,6 +345,16 @@ impl<R: Read> DataFlashReader<R> {
         v
     }
 
+    /// The unit the log's FMTU and UNIT records declare for a column (`"deg"`, `"m/s"`,
+    /// `""` for none), with the multiplier that turns stored numbers into that unit.
+    pub fn column_unit(&self, message: &str, column: &str) -> Option<(String, Option<f64>)> {
+        let f = self.formats.iter().flatten().find(|f| f.name == message)?;
+        let c = f.columns.iter().find(|c| c.name == column)?;
+        let unit = self.units.get(&c.unit?)?.clone();
+        let mult = kind_scale(c.kind).or_else(|| c.mult.and_then(|m| self.mults.get(&m).copied()));
+        Some((unit, mult))
+    }
+
     /// Whole records read so far.
     pub fn records(&self) -> u64 {
         self.records

@@ -225,7 +225,21 @@ impl Assembler {
                 out.push(row);
             }
             Event::Samples { t, recv_t, samples } => {
+                // The same clock as MAVLink's: a log that spans a reboot keeps time increasing.
+                let rebooted = self.clock.observe_boot(t);
+                let t = self.clock.now.unwrap_or(t);
                 self.advance_to(t, recv_t, out);
+                if rebooted {
+                    self.gap_next = true;
+                    self.apply(
+                        t,
+                        recv_t,
+                        Sample::Text {
+                            severity: 5,
+                            text: "radd: the autopilot rebooted (its clock restarted)".into(),
+                        },
+                    );
+                }
                 for s in samples {
                     self.apply(t, recv_t, s);
                 }

@@ -76,7 +76,7 @@ fields! {
     Heading = "heading", "deg", AngleDeg, "heading (VFR_HUD)";
     SatellitesVisible = "satellites_visible", "count", Last, "satellites used by GPS 1 (GPS_RAW_INT)";
     FixType = "fix_type", "enum", Last, "GPS 1 fix type: 0-1 none, 2 2D, 3 3D, 4+ DGPS/RTK (GPS_RAW_INT)";
-    GpsEph = "gps_eph", "m", Mean, "GPS 1 horizontal dilution (GPS_RAW_INT eph/100)";
+    GpsEph = "gps_eph", "ratio", Mean, "GPS 1 horizontal dilution of precision, HDOP (GPS_RAW_INT eph/100, DataFlash GPS HDop)";
     GpsLat = "gps_lat", "deg", Mean, "raw GPS 1 latitude (GPS_RAW_INT)";
     GpsLon = "gps_lon", "deg", Mean, "raw GPS 1 longitude (GPS_RAW_INT)";
     GpsHAcc = "gps_hacc", "m", Mean, "GPS 1 horizontal position accuracy (DataFlash GPA HAcc)";

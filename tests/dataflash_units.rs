@@ -1,0 +1,82 @@
+//! Every DataFlash line of the mapping table converts the unit the log itself declares
+//! (FMTU/UNIT) into the unit of the row's field: no unit is guessed.
+
+use std::fs::File;
+
+use radd::ingest::Source;
+use radd::ingest::dataflash::DataFlashReader;
+use radd::telemetry::mapping::{BINDINGS, Format};
+
+/// (unit the log declares, scale in the table, unit of the row's field).
+const CONVERSIONS: &[(&str, f64, &str)] = &[
+    ("deg", std::f64::consts::PI / 180.0, "rad"),
+    ("deg/s", std::f64::consts::PI / 180.0, "rad/s"),
+    ("deg", 1.0, "deg"),
+    ("degheading", std::f64::consts::PI / 180.0, "rad"),
+    ("degheading", 1.0, "deg"),
+    ("deglatitude", 1.0, "deg"),
+    ("deglongitude", 1.0, "deg"),
+    ("Pa", 0.01, "hPa"),
+    ("rad/s", 1.0, "rad/s"),
+    ("m/s/s", 1.0, "m/s/s"),
+    ("m/s", 1.0, "m/s"),
+    ("m", 1.0, "m"),
+    ("V", 1.0, "V"),
+    ("A", 1.0, "A"),
+    ("%", 1.0, "%"),
+    ("degC", 1.0, "degC"),
+    ("satellites", 1.0, "count"),
+    ("us", 1.0, "us"),
+    // Unitless in the log: a ratio 0..1 shown as %, counts, enums.
+    ("", 100.0, "%"),
+    ("", 1.0, "count"),
+    ("", 1.0, "enum"),
+    ("", 1.0, "index"),
+    ("", 1.0, "ratio"),
+];
+
+#[test]
+fn table_units_match_the_logs_own_units() {
+    let path = "fixtures/sitl/dataflash/normal_01.BIN";
+    let mut r = DataFlashReader::new(path.into(), File::open(path).expect("fixture"));
+    while r.next_event().is_some() {}
+    let mut checked = 0;
+    for b in BINDINGS.iter().filter(|b| b.format == Format::DataFlash) {
+        let base = b.message.split('[').next().unwrap_or(b.message);
+        let (unit, _) = r
+            .column_unit(base, b.key)
+            .unwrap_or_else(|| panic!("{}.{} is not in the log or has no unit", b.message, b.key));
+        let to = b.field.info().unit;
+        let ok = CONVERSIONS.iter().any(|&(from, scale, into)| {
+            from == unit && into == to && (scale - b.scale).abs() < 1e-12
+        });
+        assert!(
+            ok,
+            "{}.{}: the log says {unit:?}, the table scales by {} into {} ({to})",
+            b.message,
+            b.key,
+            b.scale,
+            b.field.name()
+        );
+        checked += 1;
+    }
+    assert!(checked > 60, "{checked}");
+}
+
+#[test]
+fn stored_integers_take_the_logs_multiplier() {
+    let path = "fixtures/sitl/dataflash/normal_01.BIN";
+    let mut r = DataFlashReader::new(path.into(), File::open(path).expect("fixture"));
+    while r.next_event().is_some() {}
+    // CTUN.CRt is an int16 in cm/s: FMTU gives unit m/s with multiplier 0.01.
+    assert_eq!(
+        r.column_unit("CTUN", "CRt")
+            .map(|u| (u.0, u.1.map(|m| (m * 1e6).round() / 1e6))),
+        Some(("m/s".into(), Some(0.01)))
+    );
+    // GPS.Lat is format L: 1e-7 degrees whatever FMTU says.
+    assert_eq!(
+        r.column_unit("GPS", "Lat"),
+        Some(("deglatitude".into(), Some(1e-7)))
+    );
+}
