@@ -947,6 +947,141 @@ impl<R: Read + Send> Source for DataFlashReader<R> {
 mod tests {
     use super::*;
 
+    fn fmt(ty: u8, name: &str, format: &str, cols: &str) -> Vec<u8> {
+        let (_, len) = build_format(name, 0, format, cols);
+        let mut r = vec![HEAD1, HEAD2, FMT_TYPE, ty, len.expect("known format") as u8];
+        for (text, n) in [(name, 4), (format, 16), (cols, 64)] {
+            let mut f = text.as_bytes().to_vec();
+            f.resize(n, 0);
+            r.extend(f);
+        }
+        r
+    }
+
+    fn rec(ty: u8, t_us: u64, rest: &[u8]) -> Vec<u8> {
+        let mut r = vec![HEAD1, HEAD2, ty];
+        r.extend(t_us.to_le_bytes());
+        r.extend(rest);
+        r
+    }
+
+    fn cmd(ty: u8, t_us: u64, total: u16, num: u16) -> Vec<u8> {
+        let mut rest = Vec::new();
+        rest.extend(total.to_le_bytes());
+        rest.extend(num.to_le_bytes());
+        rest.extend(16u16.to_le_bytes());
+        rest.extend([0u8; 16 + 8 + 4 + 1]);
+        rec(ty, t_us, &rest)
+    }
+
+    fn samples(log: Vec<u8>) -> Vec<(f64, Sample)> {
+        let mut r = DataFlashReader::new("synthetic".into(), io::Cursor::new(log));
+        let mut out = Vec::new();
+        while let Some(ev) = r.next_event() {
+            match ev {
+                Event::Samples { t, samples, .. } => {
+                    out.extend(samples.into_iter().map(|s| (t, s)))
+                }
+                Event::Problem(p) => panic!("{p}"),
+                _ => {}
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn events_errors_modes_and_old_style_mission_progress() {
+        let mut log = Vec::new();
+        log.extend(fmt(1, "MSG", "QZ", "TimeUS,Message"));
+        log.extend(fmt(2, "MODE", "QMBB", "TimeUS,Mode,ModeNum,Rsn"));
+        log.extend(fmt(3, "ERR", "QBB", "TimeUS,Subsys,ECode"));
+        log.extend(fmt(4, "EV", "QB", "TimeUS,Id"));
+        log.extend(fmt(
+            5,
+            "CMD",
+            "QHHHffffLLfB",
+            "TimeUS,CTot,CNum,CId,Prm1,Prm2,Prm3,Prm4,Lat,Lng,Alt,Frame",
+        ));
+        let mut banner = b"ArduSub V4.1.0 (f2af3c7e)".to_vec();
+        banner.resize(64, 0);
+        log.extend(rec(1, 1_000_000, &banner));
+        log.extend(rec(2, 1_000_000, &[19, 19, 1]));
+        log.extend(rec(3, 2_000_000, &[12, 1]));
+        log.extend(rec(4, 2_000_000, &[10]));
+        log.extend(rec(4, 2_100_000, &[10]));
+        // The whole mission at once (0, 1, 2 at one time), then items 1 and 2 starting.
+        for n in 0..3 {
+            log.extend(cmd(5, 3_000_000, 3, n));
+        }
+        log.extend(cmd(5, 5_000_000, 3, 1));
+        log.extend(cmd(5, 8_000_000, 3, 2));
+        log.extend(rec(3, 9_000_000, &[12, 0]));
+        let s = samples(log);
+        let modes: Vec<_> = s
+            .iter()
+            .filter_map(|(_, x)| {
+                if let Sample::Mode(m) = x {
+                    Some(m.as_str())
+                } else {
+                    None
+                }
+            })
+            .collect();
+        assert_eq!(
+            modes,
+            ["MANUAL"],
+            "ModeNum 19 is ArduSub's MANUAL once the banner said ArduSub"
+        );
+        let texts: Vec<_> = s
+            .iter()
+            .filter_map(|(_, x)| {
+                if let Sample::Text { severity, text } = x {
+                    Some((*severity, text.as_str()))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        assert!(
+            texts.contains(&(3, "ERR: CRASH_CHECK: error code 1")),
+            "{texts:?}"
+        );
+        assert!(
+            texts.contains(&(6, "ERR: CRASH_CHECK: resolved")),
+            "{texts:?}"
+        );
+        assert_eq!(
+            texts.iter().filter(|t| t.1 == "EV: ARMED").count(),
+            1,
+            "a repeated event is one text"
+        );
+        assert_eq!(
+            s.iter()
+                .filter(|(_, x)| matches!(x, Sample::Armed(true)))
+                .count(),
+            2
+        );
+        let seq: Vec<_> = s
+            .iter()
+            .filter_map(|(t, x)| {
+                if let Sample::Value(Field::MissionSeq, v) = x {
+                    Some((*t, *v))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        assert_eq!(
+            seq,
+            [(5.0, 1.0), (8.0, 2.0)],
+            "the mission dump is not progress"
+        );
+        assert!(
+            s.iter()
+                .all(|(_, x)| !matches!(x, Sample::Value(Field::MissionTotal, v) if *v != 2.0))
+        );
+    }
+
     #[test]
     fn half_floats_decode() {
         assert_eq!(half_to_f64(0x3c00), 1.0);
