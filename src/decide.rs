@@ -115,6 +115,15 @@ impl Cell {
     }
 }
 
+/// Default window length in rows. TO BE MEASURED: a placeholder until the evaluation
+/// (issue on eval) picks the value from held-back flights; every command takes it from here.
+pub const DEFAULT_WINDOW: usize = 5;
+/// Default share of anomalous rows in the window that raises an alert. TO BE MEASURED, as
+/// [`DEFAULT_WINDOW`].
+pub const DEFAULT_THRESHOLD: f64 = 0.6;
+/// Default hysteresis below the threshold before an alert clears. TO BE MEASURED.
+pub const DEFAULT_HYSTERESIS: f64 = 0.0;
+
 /// Window settings: an alert is raised when at least `threshold` of the last `length`
 /// rows are anomalous, and cleared when the share drops below `threshold - hysteresis`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

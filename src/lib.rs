@@ -10,6 +10,7 @@ pub mod phase;
 pub mod pipeline;
 pub mod telemetry;
 pub mod text;
+pub mod tui;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -21,6 +21,12 @@ struct Cli {
 enum Command {
     /// Print the fixed-rate rows of a log or a live link, each with its mission phase.
     Rows(RowsArgs),
+    /// Browse a recorded log (tlog, DataFlash .bin, CSV) judged row by row, in the terminal.
+    View(ViewArgs),
+    /// Watch a live link (or a log still being written) judged row by row, in the terminal.
+    Tail(ViewArgs),
+    /// Open a bundled fault flight (motor failure and crash) with the bundled rules and model.
+    Demo(DemoArgs),
 }
 
 #[derive(clap::Args)]
@@ -48,6 +54,46 @@ struct RowsArgs {
     format: Format,
 }
 
+#[derive(clap::Args)]
+struct TuiArgs {
+    /// Rules file(s) (TOML).
+    #[arg(long)]
+    rules: Vec<std::path::PathBuf>,
+    /// Trained ensemble model.
+    #[arg(long)]
+    model: Option<std::path::PathBuf>,
+    /// Window length in rows (keys `<` `>` change it).
+    #[arg(long, default_value_t = radd::decide::DEFAULT_WINDOW)]
+    window: usize,
+    /// Share of anomalous rows in the window that raises an alert (keys `[` `]`).
+    #[arg(long, default_value_t = radd::decide::DEFAULT_THRESHOLD)]
+    threshold: f64,
+    /// Theme: dark, light, high-contrast, colorblind, or a path to a TOML file
+    /// (else $RADD_THEME, else `theme` in ~/.config/radd/tui.toml).
+    #[arg(long)]
+    theme: Option<String>,
+    /// Rows a live view keeps; older rows are dropped (and counted).
+    #[arg(long, default_value_t = radd::tui::app::DEFAULT_HISTORY)]
+    history: usize,
+}
+
+#[derive(clap::Args)]
+struct ViewArgs {
+    #[command(flatten)]
+    src: SourceArgs,
+    #[command(flatten)]
+    tui: TuiArgs,
+}
+
+#[derive(clap::Args)]
+struct DemoArgs {
+    /// Rows per second.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_rate)]
+    rate: f64,
+    #[command(flatten)]
+    tui: TuiArgs,
+}
+
 fn parse_rate(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
     if v.is_finite() && v > 0.0 && v <= 1000.0 {
@@ -67,6 +113,9 @@ fn main() -> ExitCode {
     }
     let result = match cli.command {
         Command::Rows(args) => cmd_rows(args),
+        Command::View(args) => cmd_view(args, radd::tui::Mode::Review),
+        Command::Tail(args) => cmd_view(args, radd::tui::Mode::Live),
+        Command::Demo(args) => cmd_demo(args),
     };
     match result {
         Ok(code) => code,
@@ -153,4 +202,88 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Turns rows into judged rows for the screen.
+// ENGINE: until `radd::engine` lands, every row is recorded as not judged. Swap in
+// `let mut engine = radd::engine::Engine::new(&EngineConfig { rules, model, window,
+// rate_hz })?; move |row| engine.judge(row)` here (and drop the refusal below).
+fn judge_fn(
+    args: &TuiArgs,
+) -> anyhow::Result<impl FnMut(radd::telemetry::Row) -> radd::decide::Judged + Send + 'static> {
+    if !args.rules.is_empty() || args.model.is_some() {
+        anyhow::bail!(
+            "--rules and --model need the rules engine and the ensemble, which this build does not have yet"
+        );
+    }
+    Ok(|row| radd::decide::Judged {
+        row,
+        decision: radd::decide::Decision {
+            cell: radd::decide::Cell::NotJudged,
+            violations: Vec::new(),
+            rules_checked: 0,
+            rules_not_checked: 0,
+            votes: Vec::new(),
+            ensemble_anomalous: false,
+            not_scored: Some("no model loaded".into()),
+        },
+    })
+}
+
+fn tui_options(
+    mode: radd::tui::Mode,
+    source: String,
+    args: &TuiArgs,
+) -> anyhow::Result<radd::tui::Options> {
+    use std::io::IsTerminal;
+    if !io::stdout().is_terminal() {
+        anyhow::bail!(
+            "the viewer draws on a terminal and stdout is not one; `radd rows` writes rows to a pipe"
+        );
+    }
+    if args.history == 0 {
+        anyhow::bail!("--history must keep at least one row");
+    }
+    let window = radd::decide::WindowConfig::new(
+        args.window,
+        args.threshold,
+        radd::decide::DEFAULT_HYSTERESIS,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let theme = radd::tui::theme::configured(args.theme.as_deref()).map_err(anyhow::Error::msg)?;
+    Ok(radd::tui::Options {
+        mode,
+        source,
+        window,
+        theme,
+        no_color: radd::tui::theme::no_color_requested(),
+        history: match mode {
+            radd::tui::Mode::Review => usize::MAX,
+            radd::tui::Mode::Live => args.history,
+        },
+    })
+}
+
+fn cmd_view(mut args: ViewArgs, mode: radd::tui::Mode) -> anyhow::Result<ExitCode> {
+    if mode == radd::tui::Mode::Live && !ingest::live::is_address(&args.src.source) {
+        // `tail` of a file follows it as it grows.
+        args.src.follow = true;
+    }
+    let judge = judge_fn(&args.tui)?;
+    let stream = open_stream(&args.src)?;
+    let options = tui_options(mode, stream.describe(), &args.tui)?;
+    let feed = radd::tui::judge_source(stream, judge);
+    radd::tui::run(options, feed)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
+    // ENGINE: the demo should judge with the bundled rules and model once they exist.
+    let judge = judge_fn(&args.tui)?;
+    let source = radd::tui::demo_source();
+    let stream = RowStream::new(source, AssemblerConfig { rate_hz: args.rate });
+    let options = tui_options(radd::tui::Mode::Review, stream.describe(), &args.tui)?;
+    let feed = radd::tui::judge_source(stream, judge);
+    radd::tui::run(options, feed)?;
+    Ok(ExitCode::SUCCESS)
 }
