@@ -165,7 +165,7 @@ fn columns(width: u16) -> Vec<Col> {
             title: "yaw°",
             width: 5,
             right: true,
-            value: |j| deg(j, Field::Yaw),
+            value: |j| num(j.row.get(Field::Yaw).map(f64::to_degrees), 0),
         },
         Col {
             title: "wp m",
@@ -202,8 +202,10 @@ fn columns(width: u16) -> Vec<Col> {
     let decision = 10u16;
     let mut used: u16 = 2 + decision + base.iter().map(|c| c.width + 1).sum::<u16>();
     let mut cols = base;
+    // Wide tables keep room for the row's STATUSTEXT at the end.
+    let reserve = if width >= 100 { 24 } else { 0 };
     for c in extra {
-        if used + c.width < width {
+        if used + c.width + reserve < width {
             used += c.width + 1;
             cols.push(c);
         } else {
@@ -263,7 +265,7 @@ pub fn draw(f: &mut Frame, app: &mut App) {
     .areas(area);
     let wide = area.width >= 140 && area.height >= 30;
     let (table, details) = if wide {
-        let dw = (area.width * 2 / 5).clamp(50, 80);
+        let dw = (area.width * 7 / 20).clamp(50, 80);
         let [t, d] = Layout::horizontal([Constraint::Min(60), Constraint::Length(dw)]).areas(body);
         (t, d)
     } else {
@@ -630,7 +632,7 @@ fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme, wide: bo
                     base,
                 ),
             ];
-            if wide || !v.text.is_empty() {
+            if wide {
                 spans.push(Span::styled(format!("  {}", sanitize(&v.text)), dim));
             }
             lines.push(Line::from(spans));
@@ -645,16 +647,19 @@ fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme, wide: bo
         ])),
         None if !d.votes.is_empty() => {
             let yes = d.votes.iter().filter(|v| v.anomalous).count();
-            lines.push(Line::styled(
-                format!("model votes: {yes} of {} say anomaly", d.votes.len()),
-                if d.ensemble_anomalous {
-                    theme
-                        .outcome(Cell::EnsembleAnomaly)
-                        .add_modifier(Modifier::BOLD)
-                } else {
-                    bold
-                },
-            ));
+            let verdict_style = if d.ensemble_anomalous {
+                theme
+                    .outcome(Cell::EnsembleAnomaly)
+                    .add_modifier(Modifier::BOLD)
+            } else {
+                bold
+            };
+            if wide {
+                lines.push(Line::styled(
+                    format!("model votes: {yes} of {} say anomaly", d.votes.len()),
+                    verdict_style,
+                ));
+            }
             if wide {
                 for v in &d.votes {
                     lines.push(Line::from(vec![
@@ -675,30 +680,30 @@ fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme, wide: bo
                     ]));
                 }
             } else {
-                let spans: Vec<Span> = d
-                    .votes
-                    .iter()
-                    .flat_map(|v| {
-                        let s = if v.anomalous {
-                            theme.outcome(Cell::EnsembleAnomaly)
-                        } else {
-                            base
-                        };
-                        [
-                            Span::styled(
-                                format!(
-                                    " {}{} {}/{}",
-                                    if v.anomalous { "✗" } else { "" },
-                                    sanitize(&v.model),
-                                    short(v.score),
-                                    short(v.threshold)
-                                ),
-                                s,
+                let mut spans = vec![Span::styled(
+                    format!("votes {yes}/{}:", d.votes.len()),
+                    verdict_style,
+                )];
+                spans.extend(d.votes.iter().flat_map(|v| {
+                    let s = if v.anomalous {
+                        theme.outcome(Cell::EnsembleAnomaly)
+                    } else {
+                        base
+                    };
+                    [
+                        Span::styled(
+                            format!(
+                                " {}{} {}/{}",
+                                if v.anomalous { "✗" } else { "" },
+                                sanitize(&v.model),
+                                short(v.score),
+                                short(v.threshold)
                             ),
-                            Span::styled(" ·", dim),
-                        ]
-                    })
-                    .collect();
+                            s,
+                        ),
+                        Span::styled(" ·", dim),
+                    ]
+                }));
                 lines.push(Line::from(spans));
             }
         }
