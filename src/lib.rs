@@ -9,6 +9,7 @@ pub mod ingest;
 pub mod output;
 pub mod phase;
 pub mod pipeline;
+pub mod replay;
 pub mod telemetry;
 pub mod text;
 pub mod tui;

@@ -27,6 +27,23 @@ enum Command {
     Tail(ViewArgs),
     /// Open a bundled fault flight (motor failure and crash) with the bundled rules and model.
     Demo(DemoArgs),
+    /// Serve a recorded flight (.tlog) as a live MAVLink stream, e.g. for `radd tail`.
+    Replay(ReplayArgs),
+}
+
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// The telemetry log to serve.
+    log: std::path::PathBuf,
+    /// Where to serve it: tcpin:ADDR:PORT (clients connect), udpout:HOST:PORT, …
+    #[arg(long, default_value = "tcpin:127.0.0.1:5760")]
+    serve: String,
+    /// Playback speed: 1 is the flight's own pace.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Start again from the beginning when the log ends (until Ctrl-C).
+    #[arg(long = "loop")]
+    looped: bool,
 }
 
 #[derive(clap::Args)]
@@ -136,6 +153,7 @@ fn main() -> ExitCode {
         Command::View(args) => cmd_view(args, radd::tui::Mode::Review),
         Command::Tail(args) => cmd_view(args, radd::tui::Mode::Live),
         Command::Demo(args) => cmd_demo(args),
+        Command::Replay(args) => cmd_replay(args),
     };
     match result {
         Ok(code) => code,
@@ -189,6 +207,21 @@ fn summary(stream: &RowStream) {
         s.undecodable,
         s.skipped_bytes
     );
+}
+
+fn cmd_replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
+    let opts = radd::replay::ReplayOptions {
+        speed: args.speed,
+        looped: args.looped,
+    };
+    let stats = radd::replay::serve(&args.log, &args.serve, opts, |note| {
+        eprintln!("radd: {note}")
+    })?;
+    eprintln!(
+        "radd: sent {} frames in {} pass(es); {} fell due with no client connected",
+        stats.sent, stats.passes, stats.dropped
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {

@@ -32,6 +32,9 @@ pub struct TlogReader<R> {
     /// Where the current run of unreadable bytes began, while resynchronising.
     junk_from: Option<u64>,
     finished: bool,
+    /// When set, the bytes of the last valid frame are kept (for serving a log as is).
+    keep_frames: bool,
+    last_frame: Vec<u8>,
 }
 
 pub type TlogSource = TlogReader<File>;
@@ -61,7 +64,20 @@ impl<R: Read> TlogReader<R> {
             stats: SourceStats::default(),
             junk_from: None,
             finished: false,
+            keep_frames: false,
+            last_frame: Vec::new(),
         }
+    }
+
+    /// Keep the bytes of each valid frame, readable with [`TlogReader::last_frame`].
+    pub fn keep_frames(mut self) -> Self {
+        self.keep_frames = true;
+        self
+    }
+
+    /// The frame of the last [`Event::Message`] returned, exactly as recorded.
+    pub fn last_frame(&self) -> &[u8] {
+        &self.last_frame
     }
 
     fn available(&self) -> &[u8] {
@@ -185,6 +201,12 @@ impl<R: Read> TlogReader<R> {
                     let avail = self.available();
                     let recv_us = u64::from_be_bytes(avail[..TS_LEN].try_into().unwrap_or([0; 8]));
                     let decoded = frame::decode(&avail[TS_LEN..], &f);
+                    if self.keep_frames {
+                        let frame_at = self.start + TS_LEN;
+                        self.last_frame.clear();
+                        self.last_frame
+                            .extend_from_slice(&self.buf[frame_at..frame_at + f.len]);
+                    }
                     let at = self.offset;
                     self.consume(TS_LEN + f.len);
                     self.stats.frames += 1;
