@@ -7,6 +7,7 @@ pub mod ingest;
 pub mod output;
 pub mod phase;
 pub mod pipeline;
+pub mod rules;
 pub mod telemetry;
 pub mod text;
 

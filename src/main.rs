@@ -21,6 +21,52 @@ struct Cli {
 enum Command {
     /// Print the fixed-rate rows of a log or a live link, each with its mission phase.
     Rows(RowsArgs),
+    /// Work with rules files.
+    #[command(subcommand)]
+    Rules(RulesCommand),
+    /// Mine range rules from normal flights with Apriori.
+    Mine(MineArgs),
+}
+
+#[derive(Subcommand)]
+enum RulesCommand {
+    /// Validate rules files; errors name the file, line and column.
+    Lint {
+        #[arg(required = true)]
+        files: Vec<std::path::PathBuf>,
+    },
+}
+
+#[derive(clap::Args)]
+struct MineArgs {
+    /// Logs of normal flights (.tlog, CSV).
+    #[arg(required = true)]
+    logs: Vec<String>,
+    /// Where to write the rules (TOML).
+    #[arg(short, long)]
+    output: std::path::PathBuf,
+    /// Smallest share of all rows a {phase, field bin} itemset needs to be frequent.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().min_support)]
+    min_support: f64,
+    /// Smallest share of a phase's rows a rule must hold on.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().min_confidence)]
+    min_confidence: f64,
+    /// Widen each bound by this fraction of the mined range (plus a per-unit floor).
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().margin)]
+    margin: f64,
+    /// Also widen each bound by this multiple of how far the most extreme flight reaches
+    /// past the next one (an estimate of how far an unseen flight may go).
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().jackknife)]
+    jackknife: f64,
+    /// Mine a phase only when at least this many flights have rows in it.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().min_flights)]
+    min_flights: usize,
+    /// Quantile bins per field and phase.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().bins)]
+    bins: usize,
+    /// Comma-separated fields to mine (default: the mission-independent set).
+    #[arg(long, value_delimiter = ',')]
+    fields: Option<Vec<String>>,
 }
 
 #[derive(clap::Args)]
@@ -67,6 +113,8 @@ fn main() -> ExitCode {
     }
     let result = match cli.command {
         Command::Rows(args) => cmd_rows(args),
+        Command::Rules(RulesCommand::Lint { files }) => cmd_rules_lint(&files),
+        Command::Mine(args) => cmd_mine(args),
     };
     match result {
         Ok(code) => code,
@@ -142,4 +190,89 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     out.flush()?;
     summary(&stream);
     Ok(if stream.rows() == 0 { ExitCode::from(EXIT_ERROR) } else { ExitCode::SUCCESS })
+}
+
+fn cmd_rules_lint(files: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
+    let mut bad = false;
+    for f in files {
+        match radd::rules::file::parse_file(f) {
+            Ok(rules) => eprintln!("{}: {} rules, ok", f.display(), rules.len()),
+            Err(e) => {
+                bad = true;
+                eprintln!("{e}");
+            }
+        }
+    }
+    if !bad && files.len() > 1 {
+        // Ids must also be unique across the files checked together.
+        if let Err(e) = radd::rules::RuleSet::load(files) {
+            bad = true;
+            eprintln!("{e}");
+        }
+    }
+    Ok(if bad {
+        ExitCode::from(EXIT_ERROR)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn cmd_mine(args: MineArgs) -> anyhow::Result<ExitCode> {
+    use radd::rules::mine;
+    let mut config = mine::MineConfig {
+        bins: args.bins,
+        min_support: args.min_support,
+        min_confidence: args.min_confidence,
+        margin: args.margin,
+        jackknife: args.jackknife,
+        min_flights: args.min_flights,
+        ..Default::default()
+    };
+    if let Some(names) = &args.fields {
+        config.fields = names
+            .iter()
+            .map(|n| {
+                radd::telemetry::Field::from_name(n)
+                    .ok_or_else(|| anyhow::anyhow!("--fields: unknown field `{n}`"))
+            })
+            .collect::<anyhow::Result<_>>()?;
+    }
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&config.min_confidence),
+        "--min-confidence must be within 0..1"
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&config.min_support),
+        "--min-support must be within 0..1"
+    );
+    anyhow::ensure!(
+        config.margin.is_finite() && config.margin >= 0.0,
+        "--margin must be 0 or more"
+    );
+    anyhow::ensure!(
+        config.jackknife.is_finite() && config.jackknife >= 0.0,
+        "--jackknife must be 0 or more"
+    );
+    anyhow::ensure!(config.bins >= 1, "--bins must be at least 1");
+    let mut flights = Vec::with_capacity(args.logs.len());
+    for log in &args.logs {
+        let flight = mine::read_flight(std::path::Path::new(log))?;
+        for p in &flight.problems {
+            eprintln!("radd: {p}");
+        }
+        anyhow::ensure!(!flight.rows.is_empty(), "{log}: no rows");
+        flights.push(flight);
+    }
+    let command = mine::command_line(&args.logs, &args.output.display().to_string(), &config);
+    let mined = mine::mine(&flights, &config, &command);
+    let text = mine::to_toml(&mined);
+    std::fs::write(&args.output, text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.output.display()))?;
+    eprintln!(
+        "radd: {} rules from {} flights written to {}",
+        mined.rules.len(),
+        flights.len(),
+        args.output.display()
+    );
+    Ok(ExitCode::SUCCESS)
 }
