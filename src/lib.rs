@@ -10,6 +10,7 @@ pub mod output;
 pub mod phase;
 pub mod pipeline;
 pub mod replay;
+pub mod rules;
 pub mod telemetry;
 pub mod text;
 pub mod tui;
