@@ -3,6 +3,7 @@
 //! The flow: [`ingest`] turns files and links into events, [`telemetry`] turns events
 //! into fixed-rate rows, [`phase`] tags each row with its mission phase.
 
+pub mod ensemble;
 pub mod ingest;
 pub mod output;
 pub mod phase;

@@ -21,6 +21,8 @@ struct Cli {
 enum Command {
     /// Print the fixed-rate rows of a log or a live link, each with its mission phase.
     Rows(RowsArgs),
+    /// Train the five-model ensemble on logs of normal flights and save it.
+    Train(TrainArgs),
 }
 
 #[derive(clap::Args)]
@@ -48,6 +50,45 @@ struct RowsArgs {
     format: Format,
 }
 
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// Logs of normal flights. Every --holdout-th of them sets the thresholds.
+    #[arg(required = true)]
+    logs: Vec<std::path::PathBuf>,
+    /// Where to write the model (JSON).
+    #[arg(short, long)]
+    output: std::path::PathBuf,
+    /// `paper`, `extended`, or a comma-separated list of feature names.
+    #[arg(long, default_value = "extended")]
+    features: String,
+    /// Do not standardise the features.
+    #[arg(long)]
+    raw: bool,
+    /// Also train on INITIALISATION rows (on the ground, disarmed).
+    #[arg(long)]
+    include_initialisation: bool,
+    /// Hold back every n-th log to set the thresholds (0: from the training rows).
+    #[arg(long, default_value_t = 3)]
+    holdout: usize,
+    /// Quantile of the held-back scores that becomes each threshold.
+    #[arg(long, default_value_t = 0.99)]
+    quantile: f64,
+    /// Votes needed for an anomaly.
+    #[arg(long, default_value_t = 3.0)]
+    quorum: f64,
+    /// Vote weights of k-means, DBSCAN, OPTICS, LOF, OCSVM, comma-separated.
+    #[arg(long, value_delimiter = ',', num_args = 5)]
+    weights: Option<Vec<f64>>,
+    /// Clusters for k-means (default: the elbow).
+    #[arg(long)]
+    k: Option<usize>,
+    /// DBSCAN radius (default: the knee of the k-distances).
+    #[arg(long)]
+    eps: Option<f64>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
 fn parse_rate(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
     if v.is_finite() && v > 0.0 && v <= 1000.0 {
@@ -67,6 +108,7 @@ fn main() -> ExitCode {
     }
     let result = match cli.command {
         Command::Rows(args) => cmd_rows(args),
+        Command::Train(args) => cmd_train(args),
     };
     match result {
         Ok(code) => code,
@@ -142,4 +184,53 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     out.flush()?;
     summary(&stream);
     Ok(if stream.rows() == 0 { ExitCode::from(EXIT_ERROR) } else { ExitCode::SUCCESS })
+}
+
+fn cmd_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    use radd::ensemble::{Model, TrainConfig, VoteConfig, read_flight};
+    let mut cfg = TrainConfig {
+        features: radd::ensemble::features::parse_feature_list(&args.features)
+            .map_err(|e| anyhow::anyhow!("--features: {e}"))?,
+        standardise: !args.raw,
+        include_initialisation: args.include_initialisation,
+        holdout_every: args.holdout,
+        quantile: args.quantile,
+        seed: args.seed,
+        ..TrainConfig::default()
+    };
+    cfg.vote = VoteConfig {
+        quorum: args.quorum,
+        ..VoteConfig::default()
+    };
+    if let Some(w) = args.weights {
+        cfg.vote.weights.copy_from_slice(&w);
+    }
+    cfg.kmeans.k = args.k;
+    cfg.dbscan.eps = args.eps;
+    let flights = args
+        .logs
+        .iter()
+        .map(|p| read_flight(p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let command: Vec<String> = std::env::args().map(|a| radd::text::sanitize(&a)).collect();
+    let model = Model::train(&flights, &cfg, &command.join(" "))?;
+    model.save(&args.output)?;
+    let p = &model.provenance;
+    eprintln!(
+        "radd: trained on {} rows of {} flights, thresholds from {} rows of {} held-back flights; wrote {}",
+        p.rows,
+        p.flights.len(),
+        p.calibration_rows,
+        p.calibration_flights.len(),
+        args.output.display()
+    );
+    let ignored = model.ignored_features();
+    if !ignored.is_empty() {
+        let names: Vec<_> = ignored.iter().map(|f| f.name()).collect();
+        eprintln!(
+            "radd: ignored (constant in every training row): {}",
+            names.join(", ")
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
