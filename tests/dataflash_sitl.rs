@@ -6,7 +6,8 @@
 //! moving fast, e.g. while it tumbles after the motor failure):
 //! - roll and pitch: 95 % of rows within 0.05 rad (≈ 3°), every row within 0.15 rad;
 //! - altitude above home: 95 % within 0.5 m, every row within 1 m;
-//! - throttle: 95 % within 2 percentage points, every row within 10.
+//! - throttle: 95 % within 2 percentage points, every row within 10;
+//! - EKF velocity test ratio: within 0.02 (it is logged in 0.01 steps).
 //!
 //! Measured (notes/dataflash.md): normal_01 max 0.017 rad, 0.11 m, 2.1 %;
 //! motor_failure_crash_01 max 0.089 rad (the tumble), 0.50 m, 6.8 %.
@@ -75,11 +76,13 @@ fn compare(bin: &str, tlog: &str) {
 
     let by_t: std::collections::HashMap<i64, &Row> =
         t.iter().map(|r| (r.t.round() as i64, r)).collect();
-    let checks: [(Field, f64, f64); 4] = [
+    // EKF test ratios are logged in 0.01 steps (int16 ×100): within two steps.
+    let checks: [(Field, f64, f64); 5] = [
         (Field::Roll, 0.05, 0.15),
         (Field::Pitch, 0.05, 0.15),
         (Field::RelativeAlt, 0.5, 1.0),
         (Field::Throttle, 2.0, 10.0),
+        (Field::EkfVelVariance, 0.02, 0.02),
     ];
     for (field, p95_tol, max_tol) in checks {
         let diffs: Vec<f64> = b

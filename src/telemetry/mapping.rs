@@ -218,6 +218,12 @@ table! {
     DataFlash "AHR2"."Roll" => Ahrs2Roll * DEG;
     DataFlash "AHR2"."Pitch" => Ahrs2Pitch * DEG;
     DataFlash "AHR2"."Alt" => Ahrs2Alt * 1.0;
+    // EKF3 core 0's test ratios (stored ×100 as int16, so 0.01 steps); EKF_STATUS_REPORT
+    // sends the primary core's, which is core 0 until a lane switch.
+    DataFlash "XKF4[0]"."SV" => EkfVelVariance * 1.0;
+    DataFlash "XKF4[0]"."SP" => EkfPosHorizVariance * 1.0;
+    DataFlash "XKF4[0]"."SH" => EkfPosVertVariance * 1.0;
+    DataFlash "XKF4[0]"."SM" => EkfCompassVariance * 1.0;
     DataFlash "ORGN[1]"."Lat" => HomeLat * 1.0;
     DataFlash "ORGN[1]"."Lng" => HomeLon * 1.0;
     DataFlash "ORGN[1]"."Alt" => HomeAlt * 1.0;
