@@ -3,6 +3,8 @@
 //! The flow: [`ingest`] turns files and links into events, [`telemetry`] turns events
 //! into fixed-rate rows, [`phase`] tags each row with its mission phase.
 
+pub mod decide;
+pub mod eval;
 pub mod ingest;
 pub mod output;
 pub mod phase;

@@ -53,7 +53,8 @@ impl fmt::Display for Problem {
 }
 
 /// What a source yields.
-// MAVLink messages are nearly every event: boxing them would allocate for each one.
+// Messages are the hot path (a million a second): boxing each would cost an allocation
+// apiece, for a variant that is moved once.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Event {
@@ -96,6 +97,10 @@ pub trait Source: Send {
     /// A short, safe name for the source (file name or address).
     fn describe(&self) -> String;
     fn stats(&self) -> SourceStats;
+    /// Sending side of a live link (to answer the vehicle); `None` for files.
+    fn link(&self) -> Option<live::LinkHandle> {
+        None
+    }
 }
 
 /// The kind of a recorded file, found from its first bytes rather than its name.
@@ -113,17 +118,16 @@ pub struct OpenOptions {
     pub follow: bool,
     /// Do not ask a live vehicle for streams (no SET_MESSAGE_INTERVAL/REQUEST_DATA_STREAM).
     pub no_request: bool,
+    /// Ids, heartbeat and reconnection of live links.
+    pub link: live::LinkOptions,
 }
 
 /// Error opening a source: names what could not be opened and why.
 #[derive(Debug, thiserror::Error)]
 pub enum OpenError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    // The I/O error is part of the message, not a separate cause, so it is printed once.
+    #[error("{path}: {err}")]
+    Io { path: PathBuf, err: std::io::Error },
     #[error("{0}")]
     Address(String),
     #[error("{path}: {what}")]
@@ -157,9 +161,9 @@ pub fn open(spec: &str, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError
 }
 
 pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, OpenError> {
-    let io = |source| OpenError::Io {
+    let io = |err| OpenError::Io {
         path: path.to_path_buf(),
-        source,
+        err,
     };
     let mut head = vec![0u8; 4096];
     let n = {
