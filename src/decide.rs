@@ -8,7 +8,9 @@ use serde::Serialize;
 use crate::telemetry::{Phase, Row};
 
 /// A broken rule as the decision records it: what was measured, the bound it crossed, and
-/// by how much (in the field's unit).
+/// by how much (in the field's unit). This is the record of the versioned JSON schema;
+/// the rule engine's own [`crate::rules::Violation`] also carries indices and enums that
+/// may change without changing the schema.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Violation {
     pub rule: String,
@@ -22,13 +24,38 @@ pub struct Violation {
     pub text: String,
 }
 
-/// One detector's vote on a row.
+impl From<&crate::rules::Violation> for Violation {
+    fn from(v: &crate::rules::Violation) -> Violation {
+        Violation {
+            rule: v.rule_id.clone(),
+            subject: v.subject.clone(),
+            value: v.value,
+            bound: v.bound,
+            distance: v.distance,
+            severity: v.severity.name().to_string(),
+            text: v.sentence.clone(),
+        }
+    }
+}
+
+/// One detector's vote on a row (the schema's record of [`crate::ensemble::Vote`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Vote {
     pub model: String,
     pub score: f64,
     pub threshold: f64,
     pub anomalous: bool,
+}
+
+impl From<&crate::ensemble::Vote> for Vote {
+    fn from(v: &crate::ensemble::Vote) -> Vote {
+        Vote {
+            model: v.model.to_string(),
+            score: v.score,
+            threshold: v.threshold,
+            anomalous: v.anomalous,
+        }
+    }
 }
 
 /// Everything that was decided about one row, with its reasons.
@@ -123,6 +150,15 @@ pub const DEFAULT_WINDOW: usize = 5;
 pub const DEFAULT_THRESHOLD: f64 = 0.6;
 /// Default hysteresis below the threshold before an alert clears. TO BE MEASURED.
 pub const DEFAULT_HYSTERESIS: f64 = 0.0;
+
+/// The window every command starts with.
+pub fn default_window() -> WindowConfig {
+    WindowConfig {
+        length: DEFAULT_WINDOW,
+        threshold: DEFAULT_THRESHOLD,
+        hysteresis: DEFAULT_HYSTERESIS,
+    }
+}
 
 /// Window settings: an alert is raised when at least `threshold` of the last `length`
 /// rows are anomalous, and cleared when the share drops below `threshold - hysteresis`.

@@ -4,6 +4,7 @@
 //! into fixed-rate rows, [`phase`] tags each row with its mission phase.
 
 pub mod decide;
+pub mod engine;
 pub mod ensemble;
 pub mod eval;
 pub mod ingest;

@@ -27,6 +27,11 @@ enum Command {
     Tail(ViewArgs),
     /// Open a bundled fault flight (motor failure and crash) with the bundled rules and model.
     Demo(DemoArgs),
+    /// Judge every row of a log or a live link and report alerts (exit 1 when one was raised).
+    Check(CheckArgs),
+    /// Measure radd on labelled flights: per-row recall, precision, F1, false alarms,
+    /// time to alert, and the ablation (rules only, ensemble only, each model alone).
+    Eval(EvalArgs),
     /// Serve a recorded flight (.tlog) as a live MAVLink stream, e.g. for `radd tail`.
     Replay(ReplayArgs),
     /// Work with rules files.
@@ -139,6 +144,78 @@ struct RowsArgs {
     format: Format,
 }
 
+/// What radd judges with, and the alert window.
+#[derive(clap::Args)]
+struct JudgeArgs {
+    /// Rules file(s) (TOML); default: the built-in copter and domain rules.
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    rules: Vec<std::path::PathBuf>,
+    /// Trained ensemble model (JSON); default: the built-in model.
+    #[arg(long, value_name = "FILE")]
+    model: Option<std::path::PathBuf>,
+    /// Window length in rows.
+    #[arg(long, default_value_t = radd::decide::DEFAULT_WINDOW)]
+    window: usize,
+    /// Share of anomalous rows in the window that raises an alert.
+    #[arg(long, default_value_t = radd::decide::DEFAULT_THRESHOLD)]
+    threshold: f64,
+    /// An alert clears when the share drops below threshold minus this.
+    #[arg(long, default_value_t = radd::decide::DEFAULT_HYSTERESIS)]
+    hysteresis: f64,
+}
+
+impl JudgeArgs {
+    fn engine_config(&self) -> anyhow::Result<radd::engine::EngineConfig> {
+        let window = radd::decide::WindowConfig::new(self.window, self.threshold, self.hysteresis)
+            .map_err(anyhow::Error::msg)?;
+        Ok(radd::engine::EngineConfig {
+            rules: self.rules.clone(),
+            model: self.model.clone(),
+            window,
+        })
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum CheckFormat {
+    Table,
+    Jsonl,
+    Csv,
+}
+
+#[derive(clap::Args)]
+struct CheckArgs {
+    #[command(flatten)]
+    src: SourceArgs,
+    #[command(flatten)]
+    judge: JudgeArgs,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = CheckFormat::Table)]
+    format: CheckFormat,
+    /// Print only alerts, not every row.
+    #[arg(long)]
+    alerts_only: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum EvalFormat {
+    Table,
+    Json,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    /// A TOML manifest of flights, each normal or with fault windows (see fixtures/manifest.toml).
+    manifest: std::path::PathBuf,
+    #[command(flatten)]
+    judge: JudgeArgs,
+    /// Rows per second.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_rate)]
+    rate: f64,
+    #[arg(long, value_enum, default_value_t = EvalFormat::Table)]
+    format: EvalFormat,
+}
+
 #[derive(clap::Args)]
 struct TuiArgs {
     /// Rules file(s) (TOML).
@@ -229,6 +306,7 @@ fn parse_rate(s: &str) -> Result<f64, String> {
 
 /// Exit codes: 0 fine, 1 an alert was raised (check), 2 an error.
 const EXIT_ERROR: u8 = 2;
+const EXIT_ALERT: u8 = 1;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -241,6 +319,8 @@ fn main() -> ExitCode {
         Command::Tail(args) => cmd_view(args, radd::tui::Mode::Live),
         Command::Demo(args) => cmd_demo(args),
         Command::Replay(args) => cmd_replay(args),
+        Command::Check(args) => cmd_check(args),
+        Command::Eval(args) => cmd_eval(args),
         Command::Rules(RulesCommand::Lint { files }) => cmd_rules_lint(&files),
         Command::Mine(args) => cmd_mine(args),
         Command::Train(args) => cmd_train(args),
@@ -299,6 +379,113 @@ fn summary(stream: &RowStream) {
     );
 }
 
+fn cmd_check(args: CheckArgs) -> anyhow::Result<ExitCode> {
+    let cfg = args.judge.engine_config()?;
+    let mut engine = radd::engine::Engine::new(&cfg)?;
+    let mut stream = open_stream(&args.src)?;
+    let live = args.src.follow || ingest::live::is_address(&args.src.source);
+    let mut out = BufWriter::new(io::stdout().lock());
+    let mut raised = false;
+    let csv_rows = args.format == CheckFormat::Csv && !args.alerts_only;
+    if csv_rows {
+        write_csv_line(&mut out, &output::judged_csv_header())?;
+    } else if args.format == CheckFormat::Csv {
+        write_csv_line(
+            &mut out,
+            &[
+                "state", "start", "end", "onset", "phases", "reasons", "rows",
+            ]
+            .map(String::from),
+        )?;
+    }
+    let emit_alert = |out: &mut BufWriter<io::StdoutLock>,
+                      alert: &radd::decide::Alert,
+                      state: &str|
+     -> io::Result<()> {
+        match args.format {
+            CheckFormat::Jsonl => output::write_jsonl(out, &output::alert_json(alert, state)),
+            CheckFormat::Table => writeln!(out, "{}", output::alert_line(alert, state)),
+            CheckFormat::Csv if args.alerts_only => {
+                write_csv_line(out, &output::alert_csv_record(alert, state))
+            }
+            CheckFormat::Csv => {
+                eprintln!("radd: {}", output::alert_line(alert, state));
+                Ok(())
+            }
+        }
+    };
+    for item in stream.by_ref() {
+        if radd::stop_requested() {
+            break;
+        }
+        let Item::Row(row) = item else {
+            report(&item);
+            continue;
+        };
+        let (judged, change) = engine.step(*row);
+        if !args.alerts_only {
+            match args.format {
+                CheckFormat::Jsonl => output::write_jsonl(&mut out, &output::judged_json(&judged))?,
+                CheckFormat::Table => writeln!(out, "{}", output::judged_line(&judged))?,
+                CheckFormat::Csv => write_csv_line(&mut out, &output::judged_csv_record(&judged))?,
+            }
+        }
+        match change {
+            Some(radd::decide::Change::Raised(a)) => {
+                raised = true;
+                emit_alert(&mut out, &a, "raised")?;
+            }
+            Some(radd::decide::Change::Cleared(a)) => emit_alert(&mut out, &a, "cleared")?,
+            None => {}
+        }
+        if live {
+            out.flush()?;
+        }
+    }
+    if let Some(open) = engine.finish() {
+        emit_alert(&mut out, &open, "open")?;
+    }
+    out.flush()?;
+    summary(&stream);
+    if stream.rows() == 0 {
+        return Ok(ExitCode::from(EXIT_ERROR));
+    }
+    Ok(if raised {
+        ExitCode::from(EXIT_ALERT)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn write_csv_line(out: &mut impl Write, fields: &[String]) -> io::Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(256));
+    w.write_record(fields)?;
+    out.write_all(&w.into_inner().map_err(|e| e.into_error())?)
+}
+
+fn cmd_eval(args: EvalArgs) -> anyhow::Result<ExitCode> {
+    let cfg = args.judge.engine_config()?;
+    let (manifest, base) = radd::eval::load_manifest(&args.manifest)?;
+    let models: Vec<String> = radd::ensemble::model::MODELS
+        .iter()
+        .map(|m| m.to_string())
+        .collect();
+    let report = radd::eval::evaluate(
+        &manifest,
+        &base,
+        cfg.window,
+        1.0 / args.rate,
+        &models,
+        |path| radd::engine::judge_file(path, &cfg, args.rate, |p| eprintln!("radd: {p}")),
+    )?;
+    let mut out = io::stdout().lock();
+    match args.format {
+        EvalFormat::Table => write!(out, "{}", radd::eval::render_table(&report))?,
+        EvalFormat::Json => writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn cmd_replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     let opts = radd::replay::ReplayOptions {
         speed: args.speed,
@@ -352,30 +539,16 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Turns rows into judged rows for the screen.
-// ENGINE: until `radd::engine` lands, every row is recorded as not judged. Swap in
-// `let mut engine = radd::engine::Engine::new(&EngineConfig { rules, model, window,
-// rate_hz })?; move |row| engine.judge(row)` here (and drop the refusal below).
+/// Turns rows into judged rows for the screen: the same engine `radd check` runs.
 fn judge_fn(
     args: &TuiArgs,
 ) -> anyhow::Result<impl FnMut(radd::telemetry::Row) -> radd::decide::Judged + Send + 'static> {
-    if !args.rules.is_empty() || args.model.is_some() {
-        anyhow::bail!(
-            "--rules and --model need the rules engine and the ensemble, which this build does not have yet"
-        );
-    }
-    Ok(|row| radd::decide::Judged {
-        row,
-        decision: radd::decide::Decision {
-            cell: radd::decide::Cell::NotJudged,
-            violations: Vec::new(),
-            rules_checked: 0,
-            rules_not_checked: 0,
-            votes: Vec::new(),
-            ensemble_anomalous: false,
-            not_scored: Some("no model loaded".into()),
-        },
-    })
+    let mut judge = radd::engine::Judge::new(&radd::engine::EngineConfig {
+        rules: args.rules.clone(),
+        model: args.model.clone(),
+        window: radd::decide::default_window(),
+    })?;
+    Ok(move |row| judge.judge(row))
 }
 
 fn tui_options(
@@ -426,7 +599,6 @@ fn cmd_view(mut args: ViewArgs, mode: radd::tui::Mode) -> anyhow::Result<ExitCod
 }
 
 fn cmd_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
-    // ENGINE: the demo should judge with the bundled rules and model once they exist.
     let judge = judge_fn(&args.tui)?;
     let source = radd::tui::demo_source();
     let stream = RowStream::new(source, AssemblerConfig { rate_hz: args.rate });

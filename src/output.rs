@@ -232,3 +232,24 @@ pub fn alert_line(a: &crate::decide::Alert, state: &str) -> String {
         ),
     }
 }
+
+/// An alert as a CSV record: state, start, end, onset, phases, reasons, rows.
+pub fn alert_csv_record(a: &crate::decide::Alert, state: &str) -> Vec<String> {
+    vec![
+        state.to_string(),
+        format_num(a.start),
+        a.end.map(format_num).unwrap_or_default(),
+        format_num(a.onset),
+        a.phases
+            .iter()
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+            .join(" | "),
+        a.reasons
+            .iter()
+            .map(|(k, n)| format!("{k}={n}"))
+            .collect::<Vec<_>>()
+            .join(" "),
+        a.rows.to_string(),
+    ]
+}
