@@ -204,6 +204,7 @@ pub struct Alert {
     pub phases: Vec<Phase>,
     /// Rule ids and model names with how many of the alert's rows each flagged.
     pub reasons: BTreeMap<String, usize>,
+    /// Rows from the onset to the end (or, while open, to now).
     pub rows: usize,
 }
 
@@ -218,6 +219,8 @@ pub enum Change {
 struct Slot {
     t: f64,
     anomalous: bool,
+    phase: Phase,
+    reasons: Vec<String>,
 }
 
 /// The sliding window over anomalous rows.
@@ -261,7 +264,12 @@ impl Window {
         anomalous: bool,
         reasons: &[&str],
     ) -> Option<Change> {
-        self.slots.push_back(Slot { t, anomalous });
+        self.slots.push_back(Slot {
+            t,
+            anomalous,
+            phase,
+            reasons: reasons.iter().map(|r| (*r).to_string()).collect(),
+        });
         self.anomalous += anomalous as usize;
         if self.slots.len() > self.config.length {
             if let Some(old) = self.slots.pop_front() {
@@ -287,19 +295,28 @@ impl Window {
                 None
             }
             None if share >= self.config.threshold && anomalous => {
-                let onset = self.slots.iter().find(|s| s.anomalous).map_or(t, |s| s.t);
-                let mut reasons_map = BTreeMap::new();
-                for r in reasons {
-                    *reasons_map.entry((*r).to_string()).or_default() += 1;
-                }
-                let alert = Alert {
+                // The alert is about every anomalous row of the window that raised it.
+                let first = self
+                    .slots
+                    .iter()
+                    .position(|s| s.anomalous)
+                    .unwrap_or(self.slots.len() - 1);
+                let mut alert = Alert {
                     start: t,
                     end: None,
-                    onset,
-                    phases: vec![phase],
-                    reasons: reasons_map,
-                    rows: 1,
+                    onset: self.slots[first].t,
+                    phases: Vec::new(),
+                    reasons: BTreeMap::new(),
+                    rows: self.slots.len() - first,
                 };
+                for slot in self.slots.iter().filter(|s| s.anomalous) {
+                    if !alert.phases.contains(&slot.phase) {
+                        alert.phases.push(slot.phase);
+                    }
+                    for r in &slot.reasons {
+                        *alert.reasons.entry(r.clone()).or_default() += 1;
+                    }
+                }
                 self.open = Some(alert.clone());
                 Some(Change::Raised(alert))
             }
@@ -425,6 +442,19 @@ mod tests {
         assert_eq!(a.phases, vec![Phase::OnMission, Phase::ReturnToOrigin]);
         assert_eq!(a.reasons.get("R1"), Some(&2));
         assert_eq!(a.reasons.get("lof"), Some(&1));
+    }
+
+    #[test]
+    fn a_raised_alert_names_every_anomalous_row_of_its_window() {
+        let mut w = Window::new(cfg(3, 0.6, 0.0));
+        assert_eq!(w.push(0.0, Phase::Takeoff, true, &["R1"]), None);
+        assert_eq!(w.push(1.0, Phase::Takeoff, false, &[]), None);
+        let Some(Change::Raised(a)) = w.push(2.0, Phase::OnMission, true, &["lof"]) else {
+            panic!("raised")
+        };
+        assert_eq!((a.onset, a.start, a.rows), (0.0, 2.0, 3));
+        assert_eq!(a.phases, vec![Phase::Takeoff, Phase::OnMission]);
+        assert_eq!(a.reasons.keys().collect::<Vec<_>>(), vec!["R1", "lof"]);
     }
 
     #[test]
