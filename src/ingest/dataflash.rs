@@ -19,6 +19,7 @@ use std::path::Path;
 
 use mavlink::dialects::ardupilotmega::MavType;
 
+use super::window::ByteWindow;
 use super::{Event, Location, Problem, Source, SourceStats};
 use crate::telemetry::Field;
 use crate::telemetry::assemble::Sample;
@@ -261,13 +262,7 @@ fn vehicle_from_banner(text: &str) -> Option<MavType> {
 /// format table whatever the file's length.
 pub struct DataFlashReader<R> {
     origin: String,
-    input: R,
-    buf: Vec<u8>,
-    start: usize,
-    end: usize,
-    /// File offset of `buf[start]`.
-    offset: u64,
-    eof: bool,
+    win: ByteWindow<R>,
     finished: bool,
     formats: Vec<Option<MsgFormat>>,
     units: HashMap<u8, String>,
@@ -305,12 +300,7 @@ impl<R: Read> DataFlashReader<R> {
             Some(build_format("FMT", FMT_LEN, "BBnNZ", "Type,Length,Name,Format,Columns").0);
         DataFlashReader {
             origin,
-            input,
-            buf: vec![0; BUF_SIZE],
-            start: 0,
-            end: 0,
-            offset: 0,
-            eof: false,
+            win: ByteWindow::new(input, BUF_SIZE),
             finished: false,
             formats,
             units: HashMap::new(),
@@ -360,37 +350,6 @@ impl<R: Read> DataFlashReader<R> {
         self.records
     }
 
-    fn fill(&mut self, want: usize) -> io::Result<()> {
-        if self.end - self.start >= want || self.eof {
-            return Ok(());
-        }
-        if self.start > 0 {
-            self.buf.copy_within(self.start..self.end, 0);
-            self.end -= self.start;
-            self.start = 0;
-        }
-        while self.end < want {
-            match self.input.read(&mut self.buf[self.end..]) {
-                Ok(0) => {
-                    self.eof = true;
-                    return Ok(());
-                }
-                Ok(n) => {
-                    self.end += n;
-                    self.stats.bytes += n as u64;
-                }
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e),
-            }
-        }
-        Ok(())
-    }
-
-    fn consume(&mut self, n: usize) {
-        self.start += n;
-        self.offset += n as u64;
-    }
-
     fn problem(&self, at: u64, what: String) -> Event {
         Event::Problem(Problem {
             origin: self.origin.clone(),
@@ -401,7 +360,7 @@ impl<R: Read> DataFlashReader<R> {
 
     fn begin_junk(&mut self, cause: Option<String>) {
         if self.junk_from.is_none() {
-            self.junk_from = Some(self.offset);
+            self.junk_from = Some(self.win.offset);
             self.junk_cause = cause;
         }
     }
@@ -411,21 +370,21 @@ impl<R: Read> DataFlashReader<R> {
         let Some(from) = self.junk_from.take() else {
             return;
         };
-        let skipped = self.offset - from;
+        let skipped = self.win.offset - from;
         self.stats.skipped_bytes += skipped;
         let cause = self
             .junk_cause
             .take()
             .map(|c| format!(" ({c})"))
             .unwrap_or_default();
-        let what = if self.eof && self.start == self.end {
+        let what = if self.win.eof && self.win.start == self.win.end {
             format!(
                 "skipped {skipped} bytes that are not DataFlash records{cause}; no valid record follows"
             )
         } else {
             format!(
                 "skipped {skipped} bytes that are not DataFlash records{cause}; resynchronised at byte {}",
-                self.offset
+                self.win.offset
             )
         };
         let ev = self.problem(from, what);
@@ -435,7 +394,7 @@ impl<R: Read> DataFlashReader<R> {
     /// Whether `avail[at..]` starts a record of a known type (or is the end of the input).
     fn header_at(&self, avail: &[u8], at: usize) -> bool {
         if at == avail.len() {
-            return self.eof;
+            return self.win.eof;
         }
         match avail.get(at..at + HEADER_LEN) {
             Some([HEAD1, HEAD2, ty]) => self.formats[*ty as usize].is_some(),
@@ -447,10 +406,10 @@ impl<R: Read> DataFlashReader<R> {
 
     fn next_inner(&mut self) -> io::Result<()> {
         while self.pending.is_empty() && !self.finished {
-            self.fill(LOOKAHEAD + HEADER_LEN)?;
-            let avail = &self.buf[self.start..self.end];
+            self.win.fill(LOOKAHEAD + HEADER_LEN)?;
+            let avail = &self.win.buf[self.win.start..self.win.end];
             if avail.len() < HEADER_LEN {
-                if self.eof {
+                if self.win.eof {
                     self.finish_tail();
                 }
                 continue;
@@ -462,7 +421,7 @@ impl<R: Read> DataFlashReader<R> {
                     .position(|&b| b == HEAD1)
                     .map_or(avail.len(), |p| p + 1);
                 self.begin_junk(None);
-                self.consume(step);
+                self.win.consume(step);
                 continue;
             }
             let ty = avail[2];
@@ -471,11 +430,11 @@ impl<R: Read> DataFlashReader<R> {
                 .map(|f| (f.len, f.special))
             else {
                 self.begin_junk(Some(format!("record type {ty} has no FMT")));
-                self.consume(1);
+                self.win.consume(1);
                 continue;
             };
             if avail.len() < len {
-                if self.eof {
+                if self.win.eof {
                     self.finish_tail();
                 }
                 continue;
@@ -484,12 +443,12 @@ impl<R: Read> DataFlashReader<R> {
             // After lost alignment a header could be a coincidence inside data: believe it
             // only when the next record starts right after it.
             if self.junk_from.is_some() && !next_is_header {
-                self.consume(1);
+                self.win.consume(1);
                 continue;
             }
             let next_ok = next_is_header || avail.len() < len + HEADER_LEN;
             self.end_junk();
-            let at = self.offset;
+            let at = self.win.offset;
             let meta = matches!(
                 special,
                 Special::Fmt | Special::Fmtu | Special::Unit | Special::Mult
@@ -498,12 +457,12 @@ impl<R: Read> DataFlashReader<R> {
             self.records += 1;
             self.stats.frames += 1;
             if meta {
-                let rec = self.buf[self.start..self.start + len].to_vec();
+                let rec = self.win.buf[self.win.start..self.win.start + len].to_vec();
                 self.decode_meta(ty, &rec, at);
             } else {
-                self.decode_data(ty, self.start, len);
+                self.decode_data(ty, self.win.start, len);
             }
-            self.consume(len);
+            self.win.consume(len);
             if !next_ok {
                 let name = self.formats[ty as usize]
                     .as_ref()
@@ -516,10 +475,10 @@ impl<R: Read> DataFlashReader<R> {
 
     /// The end of the file with bytes left over: a truncated last record or junk.
     fn finish_tail(&mut self) {
-        let left = self.end - self.start;
-        let at = self.offset;
+        let left = self.win.end - self.win.start;
+        let at = self.win.offset;
         if left > 0 {
-            let avail = &self.buf[self.start..self.end];
+            let avail = &self.win.buf[self.win.start..self.win.end];
             let what = match avail {
                 [HEAD1, HEAD2, ty, ..]
                     if self.formats[*ty as usize].is_some() && self.junk_from.is_none() =>
@@ -538,14 +497,14 @@ impl<R: Read> DataFlashReader<R> {
             match what {
                 Some(w) => {
                     self.end_junk();
-                    self.consume(left);
+                    self.win.consume(left);
                     self.stats.skipped_bytes += left as u64;
                     let ev = self.problem(at, w);
                     self.pending.push_back(ev);
                 }
                 None => {
                     self.begin_junk(None);
-                    self.consume(left);
+                    self.win.consume(left);
                     self.end_junk();
                 }
             }
@@ -707,7 +666,7 @@ impl<R: Read> DataFlashReader<R> {
         if !fmt.wanted || fmt.opaque {
             return;
         }
-        let rec = &self.buf[start..start + len];
+        let rec = &self.win.buf[start..start + len];
         let number = |name: &str| {
             fmt.columns
                 .iter()
@@ -849,7 +808,7 @@ impl<R: Read> DataFlashReader<R> {
         let Some(fmt) = self.formats[ty as usize].as_ref() else {
             return;
         };
-        let rec = &self.buf[start..start + len];
+        let rec = &self.win.buf[start..start + len];
         if let Some(Some(plan)) = fmt.plans.get(instance) {
             for &(i, field, scale) in plan {
                 if let Some(v) = self.value(&fmt.columns[i], rec) {
@@ -928,7 +887,7 @@ impl<R: Read + Send> Source for DataFlashReader<R> {
     fn next_event(&mut self) -> Option<Event> {
         if let Err(e) = self.next_inner() {
             self.finished = true;
-            let ev = self.problem(self.offset, format!("read error: {e}"));
+            let ev = self.problem(self.win.offset, format!("read error: {e}"));
             self.pending.push_back(ev);
         }
         self.pending.pop_front()
@@ -939,7 +898,10 @@ impl<R: Read + Send> Source for DataFlashReader<R> {
     }
 
     fn stats(&self) -> SourceStats {
-        self.stats.clone()
+        SourceStats {
+            bytes: self.win.bytes_read,
+            ..self.stats.clone()
+        }
     }
 }
 

@@ -6,6 +6,7 @@ pub mod dataflash;
 pub mod frame;
 pub mod live;
 pub mod tlog;
+pub mod window;
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use super::frame::{self, Framed, MAX_FRAME};
+use super::window::ByteWindow;
 use super::{Event, Location, Problem, Source, SourceStats, TimedMessage};
 
 const TS_LEN: usize = 8;
@@ -20,13 +21,7 @@ const FOLLOW_POLL: Duration = Duration::from_millis(200);
 /// Streams a tlog from any reader; memory stays at one buffer whatever the file's length.
 pub struct TlogReader<R> {
     origin: String,
-    input: R,
-    buf: Vec<u8>,
-    start: usize,
-    end: usize,
-    /// File offset of `buf[start]`.
-    offset: u64,
-    eof: bool,
+    win: ByteWindow<R>,
     follow: bool,
     stats: SourceStats,
     /// Where the current run of unreadable bytes began, while resynchronising.
@@ -54,12 +49,7 @@ impl<R: Read> TlogReader<R> {
     pub fn new(origin: String, input: R, follow: bool) -> Self {
         TlogReader {
             origin,
-            input,
-            buf: vec![0; BUF_SIZE],
-            start: 0,
-            end: 0,
-            offset: 0,
-            eof: false,
+            win: ByteWindow::new(input, BUF_SIZE),
             follow,
             stats: SourceStats::default(),
             junk_from: None,
@@ -80,43 +70,6 @@ impl<R: Read> TlogReader<R> {
         &self.last_frame
     }
 
-    fn available(&self) -> &[u8] {
-        &self.buf[self.start..self.end]
-    }
-
-    /// Reads until at least `want` bytes are buffered or the input is exhausted for now.
-    fn fill(&mut self, want: usize) -> io::Result<()> {
-        if self.end - self.start >= want {
-            return Ok(());
-        }
-        if self.start > 0 {
-            self.buf.copy_within(self.start..self.end, 0);
-            self.end -= self.start;
-            self.start = 0;
-        }
-        while self.end < want {
-            match self.input.read(&mut self.buf[self.end..]) {
-                Ok(0) => {
-                    self.eof = true;
-                    return Ok(());
-                }
-                Ok(n) => {
-                    self.end += n;
-                    self.stats.bytes += n as u64;
-                    self.eof = false;
-                }
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e),
-            }
-        }
-        Ok(())
-    }
-
-    fn consume(&mut self, n: usize) {
-        self.start += n;
-        self.offset += n as u64;
-    }
-
     fn problem(&self, at: u64, what: String) -> Event {
         Event::Problem(Problem {
             origin: self.origin.clone(),
@@ -128,20 +81,20 @@ impl<R: Read> TlogReader<R> {
     /// Ends a run of junk: reports how much was skipped.
     fn end_junk(&mut self) -> Option<Event> {
         let from = self.junk_from.take()?;
-        let skipped = self.offset - from;
+        let skipped = self.win.offset - from;
         self.stats.skipped_bytes += skipped;
         Some(self.problem(
             from,
             format!(
                 "skipped {skipped} bytes that are not tlog records; resynchronised at byte {}",
-                self.offset
+                self.win.offset
             ),
         ))
     }
 
     /// What the record at the current position is.
     fn classify(&self) -> Record {
-        let avail = self.available();
+        let avail = self.win.available();
         if avail.len() <= TS_LEN {
             return Record::Incomplete;
         }
@@ -155,7 +108,7 @@ impl<R: Read> TlogReader<R> {
                 let next = TS_LEN + len;
                 let next_is_frame = avail.len() > next + TS_LEN
                     && matches!(avail[next + TS_LEN], frame::STX_V1 | frame::STX_V2);
-                let at_end = avail.len() == next && self.eof;
+                let at_end = avail.len() == next && self.win.eof;
                 if !known && (next_is_frame || at_end) {
                     Record::Unknown(len)
                 } else {
@@ -170,9 +123,9 @@ impl<R: Read> TlogReader<R> {
             if self.finished {
                 return Ok(None);
             }
-            self.fill(RECORD_MAX + TS_LEN + 1)?;
+            self.win.fill(RECORD_MAX + TS_LEN + 1)?;
             match self.classify() {
-                Record::Incomplete if !self.eof => continue,
+                Record::Incomplete if !self.win.eof => continue,
                 Record::Incomplete => {
                     if self.follow {
                         std::thread::sleep(FOLLOW_POLL);
@@ -184,11 +137,11 @@ impl<R: Read> TlogReader<R> {
                     if let Some(ev) = self.end_junk() {
                         return Ok(Some(ev));
                     }
-                    let left = self.available().len();
+                    let left = self.win.available().len();
                     self.finished = true;
                     if left > 0 {
-                        let at = self.offset;
-                        self.consume(left);
+                        let at = self.win.offset;
+                        self.win.consume(left);
                         self.stats.skipped_bytes += left as u64;
                         return Ok(Some(self.problem(at, format!("truncated last record: {left} bytes at the end of the file are not a whole record"))));
                     }
@@ -198,17 +151,17 @@ impl<R: Read> TlogReader<R> {
                     if let Some(ev) = self.end_junk() {
                         return Ok(Some(ev));
                     }
-                    let avail = self.available();
+                    let avail = self.win.available();
                     let recv_us = u64::from_be_bytes(avail[..TS_LEN].try_into().unwrap_or([0; 8]));
                     let decoded = frame::decode(&avail[TS_LEN..], &f);
                     if self.keep_frames {
-                        let frame_at = self.start + TS_LEN;
+                        let frame_at = self.win.start + TS_LEN;
                         self.last_frame.clear();
                         self.last_frame
-                            .extend_from_slice(&self.buf[frame_at..frame_at + f.len]);
+                            .extend_from_slice(&self.win.buf[frame_at..frame_at + f.len]);
                     }
-                    let at = self.offset;
-                    self.consume(TS_LEN + f.len);
+                    let at = self.win.offset;
+                    self.win.consume(TS_LEN + f.len);
                     self.stats.frames += 1;
                     match decoded {
                         Ok(msg) => {
@@ -235,7 +188,7 @@ impl<R: Read> TlogReader<R> {
                     if let Some(ev) = self.end_junk() {
                         return Ok(Some(ev));
                     }
-                    self.consume(TS_LEN + len);
+                    self.win.consume(TS_LEN + len);
                     self.stats.frames += 1;
                     self.stats.unknown += 1;
                 }
@@ -244,9 +197,9 @@ impl<R: Read> TlogReader<R> {
                         if matches!(self.classify(), Record::BadCrc) {
                             self.stats.bad_crc += 1;
                         }
-                        self.junk_from = Some(self.offset);
+                        self.junk_from = Some(self.win.offset);
                     }
-                    self.consume(1);
+                    self.win.consume(1);
                 }
             }
         }
@@ -267,7 +220,7 @@ impl<R: Read + Send> Source for TlogReader<R> {
             Ok(ev) => ev,
             Err(e) => {
                 self.finished = true;
-                Some(self.problem(self.offset, format!("read error: {e}")))
+                Some(self.problem(self.win.offset, format!("read error: {e}")))
             }
         }
     }
@@ -277,6 +230,9 @@ impl<R: Read + Send> Source for TlogReader<R> {
     }
 
     fn stats(&self) -> SourceStats {
-        self.stats.clone()
+        SourceStats {
+            bytes: self.win.bytes_read,
+            ..self.stats.clone()
+        }
     }
 }

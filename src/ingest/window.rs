@@ -1,0 +1,98 @@
+//! A bounded look-ahead window over a byte stream, for the readers that frame records
+//! themselves (tlog, DataFlash): they peek at the front, consume whole records, and the
+//! window refills from the input. Memory is the window's capacity, whatever the input's
+//! length.
+
+use std::io::{self, Read};
+
+pub struct ByteWindow<R> {
+    input: R,
+    pub buf: Vec<u8>,
+    /// `buf[start..end]` is what has been read and not yet consumed.
+    pub start: usize,
+    pub end: usize,
+    /// Input offset of `buf[start]`.
+    pub offset: u64,
+    /// The last read returned nothing (a growing file may still get more).
+    pub eof: bool,
+    /// Bytes read from the input so far.
+    pub bytes_read: u64,
+}
+
+impl<R: Read> ByteWindow<R> {
+    pub fn new(input: R, capacity: usize) -> ByteWindow<R> {
+        ByteWindow {
+            input,
+            buf: vec![0; capacity],
+            start: 0,
+            end: 0,
+            offset: 0,
+            eof: false,
+            bytes_read: 0,
+        }
+    }
+
+    pub fn available(&self) -> &[u8] {
+        &self.buf[self.start..self.end]
+    }
+
+    /// Reads until at least `want` bytes are buffered or the input has nothing more for now.
+    pub fn fill(&mut self, want: usize) -> io::Result<()> {
+        let want = want.min(self.buf.len());
+        if self.end - self.start >= want {
+            return Ok(());
+        }
+        if self.start > 0 {
+            self.buf.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
+            self.start = 0;
+        }
+        while self.end < want {
+            match self.input.read(&mut self.buf[self.end..]) {
+                Ok(0) => {
+                    self.eof = true;
+                    return Ok(());
+                }
+                Ok(n) => {
+                    self.end += n;
+                    self.bytes_read += n as u64;
+                    self.eof = false;
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
+    }
+
+    pub fn consume(&mut self, n: usize) {
+        let n = n.min(self.end - self.start);
+        self.start += n;
+        self.offset += n as u64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slides_over_an_input_longer_than_itself() {
+        let data: Vec<u8> = (0..=255u8).cycle().take(10_000).collect();
+        let mut w = ByteWindow::new(&data[..], 64);
+        let mut seen = Vec::new();
+        loop {
+            w.fill(16).expect("read");
+            let take = w.available().len().min(7);
+            if take == 0 {
+                break;
+            }
+            seen.extend_from_slice(&w.available()[..take]);
+            w.consume(take);
+        }
+        assert_eq!(seen, data);
+        assert_eq!(w.offset, 10_000);
+        assert_eq!(w.bytes_read, 10_000);
+        assert!(w.eof);
+    }
+}
