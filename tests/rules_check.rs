@@ -427,3 +427,42 @@ fn lint_command_reports_and_exits_nonzero() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The paper's rules on a file in the paper's CSV format, through the ordinary reader.
+#[test]
+fn paper_rules_run_on_the_papers_csv_format() {
+    let header = "time_stamp,roll,pitch,yaw,rollspeed,pitchspeed,yawspeed,lat,lon,relative_alt,nav_roll,nav_pitch,nav_bearing,target_bearing,wp_dist,alt_error,chan1_raw,chan2_raw,chan3_raw,chan4_raw,MODE,satellites_visible,airspeed,groundspeed,throttle,climb,heading,GPS_status,Gyro_status,Accel_status,Baro_status,PreArm_error,PHASE";
+    let ok = "0.01,-0.02,1.0,0.01,0.02,0.03,-35.36,149.16,20,0,0,90,90,50,0,1500,1500,1500,1500,AUTO,10,5.0,5.0,40,0.1,90,1,1,1,1,0,ON MISSION";
+    let low_throttle = ok.replace(",40,0.1,", ",19,0.1,");
+    let baro_bad = ok.replace(",1,1,1,1,0,", ",1,1,1,0,0,");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("flight.csv");
+    std::fs::write(
+        &path,
+        format!("{header}\n10:00:00,{ok}\n10:00:01,{low_throttle}\n10:00:02,{baro_bad}\n"),
+    )
+    .unwrap();
+    let flight = radd::rules::mine::read_flight(&path).unwrap();
+    assert_eq!(flight.rows.len(), 3, "{:?}", flight.problems);
+    let set = paper();
+    let got: Vec<Vec<String>> = flight
+        .rows
+        .iter()
+        .map(|r| {
+            set.check(r)
+                .violations
+                .into_iter()
+                .map(|v| v.rule_id)
+                .collect()
+        })
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            vec![],
+            vec!["paper.on-mission.throttle".to_string()],
+            vec!["paper.baro_status".to_string()]
+        ]
+    );
+    assert_eq!(set.check(&flight.rows[0]).checked, 12);
+}

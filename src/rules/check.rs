@@ -36,19 +36,38 @@ pub struct RowCheck {
 }
 
 const NO_FIELD: u32 = u32::MAX;
+const LO_STRICT: u8 = 1;
+const HI_STRICT: u8 = 2;
+const ARMED_ANY: u8 = 0;
+const ARMED_YES: u8 = 1;
+const ARMED_NO: u8 = 2;
 
+/// A rule on a row field, flattened for the hot loop: the interval `[lo, hi]` (infinite
+/// where unbounded; an equality is `[v, v]`), the guard, and the rule's index.
+#[derive(Debug, Clone, Copy)]
+struct FieldCheck {
+    lo: f64,
+    hi: f64,
+    guard_value: f64,
+    field: u32,
+    guard_field: u32,
+    rule: u32,
+    strict: u8,
+    armed: u8,
+}
+
+/// A rule on latencies or gaps: few, and they search the row's lists.
 #[derive(Debug, Clone)]
-pub(super) struct Compiled {
+struct OtherCheck {
+    rule: u32,
     kind: Kind,
-    condition: Condition,
-    armed: Option<bool>,
+    armed: u8,
     guard_field: u32,
     guard_value: f64,
 }
 
 #[derive(Debug, Clone)]
 enum Kind {
-    Field(u32),
     Latency {
         request: String,
         response: Option<String>,
@@ -56,55 +75,97 @@ enum Kind {
     Gap(String),
 }
 
-pub(super) fn compile(rule: &Rule) -> Compiled {
-    let kind = match &rule.subject {
-        Subject::Field(f) => Kind::Field(f.index() as u32),
-        Subject::Latency { request, response } => Kind::Latency {
-            request: request.clone(),
-            response: response.clone(),
-        },
-        Subject::Gap { message } => Kind::Gap(message.clone()),
-    };
-    let (guard_field, guard_value) = rule
-        .guard
-        .field
-        .map_or((NO_FIELD, 0.0), |(f, v)| (f.index() as u32, v));
-    Compiled {
-        kind,
-        condition: rule.condition,
-        armed: rule.guard.armed,
-        guard_field,
-        guard_value,
+/// The rules of one phase (its own and the universal ones), in file order.
+#[derive(Debug, Clone, Default)]
+struct PhasePlan {
+    fields: Vec<FieldCheck>,
+    others: Vec<OtherCheck>,
+}
+
+/// Rules compiled per phase.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Plan {
+    phases: Vec<PhasePlan>,
+}
+
+fn armed_code(a: Option<bool>) -> u8 {
+    match a {
+        None => ARMED_ANY,
+        Some(true) => ARMED_YES,
+        Some(false) => ARMED_NO,
     }
 }
 
-/// Rule indices per phase (universal rules included in every phase), in file order.
-pub(super) fn index_by_phase(rules: &[Rule]) -> Vec<Vec<u32>> {
-    Phase::ALL
-        .iter()
-        .map(|&p| {
-            rules
-                .iter()
-                .enumerate()
-                .filter(|(_, r)| r.scope == Scope::Universal || r.scope == Scope::Phase(p))
-                .map(|(i, _)| i as u32)
-                .collect()
-        })
-        .collect()
+pub(super) fn compile(rules: &[Rule]) -> Plan {
+    let mut phases = vec![PhasePlan::default(); Phase::ALL.len()];
+    for (i, rule) in rules.iter().enumerate() {
+        let (guard_field, guard_value) = rule
+            .guard
+            .field
+            .map_or((NO_FIELD, 0.0), |(f, v)| (f.index() as u32, v));
+        let armed = armed_code(rule.guard.armed);
+        for (p, plan) in Phase::ALL.iter().zip(phases.iter_mut()) {
+            if rule.scope != Scope::Universal && rule.scope != Scope::Phase(*p) {
+                continue;
+            }
+            match &rule.subject {
+                Subject::Field(f) => {
+                    let (lo, hi, strict) = match rule.condition {
+                        Condition::Equal(v) => (v, v, 0),
+                        Condition::Within { lo, hi } => (
+                            lo.map_or(f64::NEG_INFINITY, |l| l.value),
+                            hi.map_or(f64::INFINITY, |h| h.value),
+                            lo.map_or(0, |l| if l.strict { LO_STRICT } else { 0 })
+                                | hi.map_or(0, |h| if h.strict { HI_STRICT } else { 0 }),
+                        ),
+                    };
+                    plan.fields.push(FieldCheck {
+                        lo,
+                        hi,
+                        guard_value,
+                        field: f.index() as u32,
+                        guard_field,
+                        rule: i as u32,
+                        strict,
+                        armed,
+                    });
+                }
+                Subject::Latency { request, response } => plan.others.push(OtherCheck {
+                    rule: i as u32,
+                    kind: Kind::Latency {
+                        request: request.clone(),
+                        response: response.clone(),
+                    },
+                    armed,
+                    guard_field,
+                    guard_value,
+                }),
+                Subject::Gap { message } => plan.others.push(OtherCheck {
+                    rule: i as u32,
+                    kind: Kind::Gap(message.clone()),
+                    armed,
+                    guard_field,
+                    guard_value,
+                }),
+            }
+        }
+    }
+    Plan { phases }
 }
 
 fn phase_slot(p: Phase) -> usize {
     Phase::ALL.iter().position(|&q| q == p).unwrap_or(0)
 }
 
-/// The value a rule looks at, with the subject text of a latency (which request).
 #[inline]
-fn value_of<'r>(kind: &Kind, row: &'r Row) -> Option<(f64, Option<&'r str>, bool)> {
+fn guard_holds(armed: u8, guard_field: u32, guard_value: f64, row_armed: u8, row: &Row) -> bool {
+    (armed == ARMED_ANY || armed == row_armed)
+        && (guard_field == NO_FIELD || row.values[guard_field as usize] == guard_value)
+}
+
+/// The value a latency or gap rule looks at, with the request that produced it.
+fn other_value<'r>(kind: &Kind, row: &'r Row) -> Option<(f64, Option<&'r str>, bool)> {
     match kind {
-        Kind::Field(i) => {
-            let v = row.values[*i as usize];
-            (!v.is_nan()).then_some((v, None, true))
-        }
         Kind::Latency { request, response } => {
             // The slowest matching request in the row is the one that matters.
             let mut worst: Option<(f64, Option<&str>, bool)> = None;
@@ -127,40 +188,71 @@ fn value_of<'r>(kind: &Kind, row: &'r Row) -> Option<(f64, Option<&'r str>, bool
     }
 }
 
-pub(super) fn check(
-    rules: &[Rule],
-    compiled: &[Compiled],
-    by_phase: &[Vec<u32>],
-    row: &Row,
-) -> RowCheck {
+pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
     let mut out = RowCheck::default();
-    let Some(indices) = by_phase.get(phase_slot(row.phase)) else {
+    let Some(phase) = plan.phases.get(phase_slot(row.phase)) else {
         return out;
     };
-    for &i in indices {
-        let c = &compiled[i as usize];
-        if let Some(want) = c.armed {
-            if row.armed != Some(want) {
-                out.not_checked += 1;
-                continue;
+    let row_armed = match row.armed {
+        None => u8::MAX,
+        Some(true) => ARMED_YES,
+        Some(false) => ARMED_NO,
+    };
+    let values = &row.values[..];
+    let mut not_checked = 0usize;
+    for c in &phase.fields {
+        let x = values[c.field as usize];
+        // NaN (missing) fails every comparison below, so it is counted, never violated.
+        if x.is_nan() || !guard_holds(c.armed, c.guard_field, c.guard_value, row_armed, row) {
+            not_checked += 1;
+            continue;
+        }
+        let broken = x < c.lo
+            || x > c.hi
+            || (c.strict != 0
+                && ((c.strict & LO_STRICT != 0 && x == c.lo)
+                    || (c.strict & HI_STRICT != 0 && x == c.hi)));
+        if broken {
+            let rule = &rules[c.rule as usize];
+            if let Some((bound, distance, direction)) = rule.condition.test(x) {
+                out.violations.push(violation(
+                    rule,
+                    c.rule as usize,
+                    x,
+                    bound,
+                    distance,
+                    direction,
+                    None,
+                    true,
+                ));
             }
         }
-        if c.guard_field != NO_FIELD && row.values[c.guard_field as usize] != c.guard_value {
-            out.not_checked += 1;
+    }
+    for c in &phase.others {
+        if !guard_holds(c.armed, c.guard_field, c.guard_value, row_armed, row) {
+            not_checked += 1;
             continue;
         }
-        let Some((x, request, answered)) = value_of(&c.kind, row) else {
-            out.not_checked += 1;
+        let Some((x, request, answered)) = other_value(&c.kind, row) else {
+            not_checked += 1;
             continue;
         };
-        out.checked += 1;
-        if let Some((bound, distance, direction)) = c.condition.test(x) {
-            let rule = &rules[i as usize];
+        let rule = &rules[c.rule as usize];
+        if let Some((bound, distance, direction)) = rule.condition.test(x) {
             out.violations.push(violation(
-                rule, i as usize, x, bound, distance, direction, request, answered,
+                rule,
+                c.rule as usize,
+                x,
+                bound,
+                distance,
+                direction,
+                request,
+                answered,
             ));
         }
     }
+    out.not_checked = not_checked;
+    out.checked = phase.fields.len() + phase.others.len() - not_checked;
     out
 }
 

@@ -26,21 +26,15 @@ pub const BUILTIN_DOMAIN: &str = include_str!("../../rules/domain.toml");
 #[derive(Debug, Clone)]
 pub struct RuleSet {
     rules: Vec<Rule>,
-    compiled: Vec<check::Compiled>,
-    by_phase: Vec<Vec<u32>>,
+    plan: check::Plan,
 }
 
 impl RuleSet {
     /// Builds a set from rules; ids must be unique (files guarantee it per file,
     /// [`RuleSet::load`] across files).
     pub fn new(rules: Vec<Rule>) -> RuleSet {
-        let compiled = rules.iter().map(check::compile).collect();
-        let by_phase = check::index_by_phase(&rules);
-        RuleSet {
-            rules,
-            compiled,
-            by_phase,
-        }
+        let plan = check::compile(&rules);
+        RuleSet { rules, plan }
     }
 
     /// Reads and validates every file; all problems of all files are reported together.
@@ -110,7 +104,7 @@ impl RuleSet {
 
     /// Checks one row against the rules of its phase and the universal ones.
     pub fn check(&self, row: &Row) -> RowCheck {
-        check::check(&self.rules, &self.compiled, &self.by_phase, row)
+        check::check(&self.rules, &self.plan, row)
     }
 }
 
