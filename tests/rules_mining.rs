@@ -92,14 +92,14 @@ fn sweep() {
     };
     let flights = normals();
     for m in spec.split(',') {
-        let (margin, floor_scale): (f64, f64) = match m.split_once(':') {
-            Some((a, b)) => (a.parse().unwrap(), b.parse().unwrap()),
-            None => (m.parse().unwrap(), 1.0),
-        };
-        let _ = floor_scale;
+        // `MARGIN` or `MARGIN:JACKKNIFE:MIN_FLIGHTS`.
+        let parts: Vec<f64> = m.split(':').map(|x| x.parse().unwrap()).collect();
+        let d = MineConfig::default();
         let config = MineConfig {
-            margin,
-            ..MineConfig::default()
+            margin: parts[0],
+            jackknife: parts.get(1).copied().unwrap_or(d.jackknife),
+            min_flights: parts.get(2).map_or(d.min_flights, |x| *x as usize),
+            ..d
         };
         let mut worst: f64 = 0.0;
         let mut tf = 0;
@@ -135,7 +135,7 @@ fn sweep() {
             det.push(format!("{name} {f}/{r}"));
         }
         eprintln!(
-            "margin {margin}: overall {:.2} % worst {:.2} %  {:?}\n  {}",
+            "margin:jackknife:min_flights {m}: overall {:.2} % worst {:.2} %  {:?}\n  {}",
             100.0 * tf as f64 / tr as f64,
             100.0 * worst,
             det,
@@ -161,7 +161,9 @@ fn fault_windows(file: &str) -> Vec<(f64, f64)> {
         .iter()
         .map(|f| {
             let start = f["start_boot_ms"].as_f64().unwrap() / 1000.0;
-            let mut end = f["end_boot_ms"].as_f64().unwrap() / 1000.0;
+            let mut end = f["end_boot_ms"]
+                .as_f64()
+                .map_or(f64::INFINITY, |e| e / 1000.0);
             if let Some(after) = f["aftermath_end_us"].as_f64() {
                 end = end.max(start + (after - f["start_us"].as_f64().unwrap()) / 1e6);
             }
@@ -334,4 +336,34 @@ fn domain_rules_are_quiet_on_normal_flights() {
         "domain rules were hardly ever checked: {checked}"
     );
     assert_eq!(flagged, 0, "{why:#?}");
+}
+
+/// Detection table for the notes: `RADD_REPORT=1 cargo test --test rules_mining report -- --nocapture`.
+#[test]
+fn report() {
+    if std::env::var("RADD_REPORT").is_err() {
+        return;
+    }
+    let builtin = RuleSet::builtin();
+    let mined = RuleSet::from_toml_str("copter.toml", radd::rules::BUILTIN_COPTER).unwrap();
+    for file in [
+        "wind_strong_01.tlog",
+        "wind_moderate_01.tlog",
+        "baro_failure_01.tlog",
+        "actuator_degraded_01.tlog",
+        "motor_failure_crash_01.tlog",
+    ] {
+        for (label, set) in [("copter", &mined), ("copter+domain", &builtin)] {
+            let d = detection(set, file);
+            eprintln!(
+                "| {file} | {label} | {}/{} ({:.0} %) | {}/{} | {:?} |",
+                d.inside_flagged,
+                d.inside,
+                100.0 * d.inside_flagged as f64 / d.inside.max(1) as f64,
+                d.outside_flagged,
+                d.outside,
+                d.first_alert_after_onset.map(|s| (s * 10.0).round() / 10.0)
+            );
+        }
+    }
 }
