@@ -374,7 +374,10 @@ fn broken_files_say_where_and_what() {
 
     let (l, c, m) = first_error(&format!("{GOOD}\n{}", GOOD.replace("throttle", "climb")));
     assert_eq!((l, c), (11, 6), "{m}");
-    assert!(m.contains("`r1` is defined more than once"), "{m}");
+    assert!(
+        m.contains("`r1` is defined more than once (first at line 2)"),
+        "{m}"
+    );
 
     let (l, c, m) = first_error(&GOOD.replace(
         "field = \"throttle\"",
@@ -465,4 +468,137 @@ fn paper_rules_run_on_the_papers_csv_format() {
         ]
     );
     assert_eq!(set.check(&flight.rows[0]).checked, 12);
+}
+
+mod robustness {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// Any text is either rules or an error with a position inside the text.
+        #[test]
+        fn arbitrary_text_never_panics(text in "\\PC{0,200}") {
+            check_text(&text);
+        }
+
+        /// Damaged copies of a valid file: a byte range cut out or replaced.
+        #[test]
+        fn damaged_files_never_panic(start in 0usize..GOOD.len(), len in 0usize..20, with in "[a-z=\"\\[\\]{}0-9. \n]{0,6}") {
+            let end = (start + len).min(GOOD.len());
+            if GOOD.is_char_boundary(start) && GOOD.is_char_boundary(end) {
+                check_text(&format!("{}{with}{}", &GOOD[..start], &GOOD[end..]));
+            }
+        }
+    }
+
+    fn check_text(text: &str) {
+        match RuleSet::from_toml_str("x.toml", text) {
+            Ok(set) => {
+                // Whatever parsed can be checked against an empty and a full row.
+                let mut r = Row::empty(0.0);
+                set.check(&r);
+                for f in Field::all() {
+                    r.set(f, 1.0);
+                }
+                set.check(&r);
+            }
+            Err(e) => {
+                let lines = text.lines().count().max(1);
+                for d in e.diagnostics() {
+                    assert!(
+                        d.line >= 1 && d.line <= lines + 1 && d.column >= 1,
+                        "{d} in {text:?}"
+                    );
+                }
+                assert!(!e.diagnostics().is_empty());
+            }
+        }
+    }
+}
+
+#[test]
+fn mining_degenerate_input_gives_few_rules_and_no_panic() {
+    use radd::rules::mine::{self, Flight, MineConfig};
+    let cfg = MineConfig::default();
+    assert!(mine::mine(&[], &cfg, "none").rules.is_empty());
+    // Three flights of one constant hover row each: not enough variety for a range
+    // beyond the floor, but every rule must be valid and hold on the rows.
+    let mut r = Row::empty(0.0);
+    r.phase = Phase::OnMission;
+    r.set(Field::Throttle, 40.0);
+    r.set(Field::Roll, f64::INFINITY);
+    let flights: Vec<Flight> = (0..3)
+        .map(|i| Flight {
+            name: format!("f{i}"),
+            rows: vec![r.clone()],
+            problems: vec![],
+        })
+        .collect();
+    let mined = mine::mine(&flights, &cfg, "const");
+    assert_eq!(mined.rules.len(), 1, "{:?}", mined.rules);
+    let set = RuleSet::new(mined.rules.clone());
+    assert!(set.check(&r).violations.iter().all(|v| v.subject == "roll"));
+    let text = mine::to_toml(&mined);
+    let back = RuleSet::from_toml_str("const.toml", &text).unwrap();
+    assert_eq!(back.len(), 1);
+    // Fewer flights than --min-flights: nothing to say.
+    assert!(mine::mine(&flights[..2], &cfg, "two").rules.is_empty());
+}
+
+#[test]
+fn mine_command_writes_a_file_lint_accepts() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("three.toml");
+    let status = Command::new(env!("CARGO_BIN_EXE_radd"))
+        .args([
+            "mine",
+            "fixtures/sitl/normal_01.tlog",
+            "fixtures/sitl/normal_02.tlog",
+            "fixtures/sitl/normal_03.tlog",
+            "--margin",
+            "0.5",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("--margin 0.5"),
+        "the header names the options used"
+    );
+    let set = RuleSet::load(&[out.clone()]).unwrap();
+    assert!(set.len() > 100, "{}", set.len());
+    for r in set.rules() {
+        let radd::rules::Provenance::Mined {
+            source,
+            rows,
+            flights,
+            confidence,
+            ..
+        } = &r.provenance
+        else {
+            panic!("{}", r.id)
+        };
+        assert_eq!(source.flights.len(), 3);
+        assert!(
+            *rows > 0 && *flights >= 1 && *flights <= 3 && *confidence >= 0.99,
+            "{}",
+            r.id
+        );
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_radd"))
+        .args(["mine", "fixtures/sitl/nope.tlog", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("nope.tlog"));
 }

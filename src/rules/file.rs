@@ -215,24 +215,21 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<Rule>, RuleFileError> {
         })
     });
     let mut rules = Vec::with_capacity(raw.rule.len());
+    let mut first_seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     for spanned in raw.rule {
         let start = spanned.span().start;
-        if let Some(rule) = rule_from_raw(&mut cx, start, spanned.into_inner(), source.as_ref()) {
+        let raw_rule = spanned.into_inner();
+        let id_at = raw_rule.id.span().start;
+        let id = raw_rule.id.get_ref().trim().to_string();
+        if let Some(&first) = first_seen.get(&id) {
+            let (line, _) = line_col(text, first);
+            cx.err(id_at, format!("rule id `{id}` is defined more than once (first at line {line})"));
+        } else {
+            first_seen.insert(id, id_at);
+        }
+        if let Some(rule) = rule_from_raw(&mut cx, start, raw_rule, source.as_ref()) {
             rules.push(rule);
         }
-    }
-    let mut seen: std::collections::HashMap<&str, ()> = std::collections::HashMap::new();
-    let mut dup = Vec::new();
-    for r in &rules {
-        if seen.insert(r.id.as_str(), ()).is_some() {
-            dup.push(r.id.clone());
-        }
-    }
-    for id in dup {
-        // Point at the second definition.
-        let needle = format!("\"{id}\"");
-        let at = text.match_indices(&needle).nth(1).map_or(0, |(i, _)| i);
-        cx.err(at, format!("rule id `{id}` is defined more than once"));
     }
     if cx.diags.is_empty() {
         Ok(rules)
