@@ -92,13 +92,14 @@ fn sweep() {
     };
     let flights = normals();
     for m in spec.split(',') {
-        // `MARGIN` or `MARGIN:JACKKNIFE:MIN_FLIGHTS`.
+        // `MARGIN` or `MARGIN:JACKKNIFE:MIN_FLIGHTS:BINS`.
         let parts: Vec<f64> = m.split(':').map(|x| x.parse().unwrap()).collect();
         let d = MineConfig::default();
         let config = MineConfig {
             margin: parts[0],
             jackknife: parts.get(1).copied().unwrap_or(d.jackknife),
             min_flights: parts.get(2).map_or(d.min_flights, |x| *x as usize),
+            bins: parts.get(3).map_or(d.bins, |x| *x as usize),
             ..d
         };
         let mut worst: f64 = 0.0;

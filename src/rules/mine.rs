@@ -250,7 +250,6 @@ pub fn mine(flights: &[Flight], config: &MineConfig, command: &str) -> Mined {
 
     // Quantile edges per (phase, field) from the pooled rows of that phase.
     let mut edges: Vec<Vec<Option<Vec<f64>>>> = vec![vec![None; fields.len()]; Phase::ALL.len()];
-    let mut phase_rows = [0u64; Phase::ALL.len()];
     for (p, phase) in Phase::ALL.iter().enumerate() {
         for (j, &f) in fields.iter().enumerate() {
             let mut v: Vec<f64> = flights
@@ -266,11 +265,6 @@ pub fn mine(flights: &[Flight], config: &MineConfig, command: &str) -> Mined {
             v.sort_by(f64::total_cmp);
             edges[p][j] = Some(quantile_edges(&v, bins));
         }
-        phase_rows[p] = flights
-            .iter()
-            .flat_map(|fl| fl.rows.iter())
-            .filter(|r| r.phase == *phase)
-            .count() as u64;
     }
 
     // Item ids: 0..6 are the phases; then one id per (phase, field, bin).
