@@ -54,6 +54,10 @@ struct MineArgs {
     /// Widen each bound by this fraction of the mined range (plus a per-unit floor).
     #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().margin)]
     margin: f64,
+    /// Absolute widening for one unit, e.g. `--floor rad=0.05` (repeatable; defaults: rad
+    /// 0.02, rad/s 0.02, m/s 0.2, m/s/s 0.3, % 2, us 20, A 1, m 0.5, ratio 0.05).
+    #[arg(long = "floor", value_name = "UNIT=VALUE")]
+    floors: Vec<String>,
     /// Also widen each bound by this multiple of how far the most extreme flight reaches
     /// past the next one (an estimate of how far an unseen flight may go).
     #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().jackknife)]
@@ -228,6 +232,13 @@ fn cmd_mine(args: MineArgs) -> anyhow::Result<ExitCode> {
         min_flights: args.min_flights,
         ..Default::default()
     };
+    for spec in &args.floors {
+        let parsed = spec.split_once('=').and_then(|(u, v)| v.trim().parse::<f64>().ok().map(|v| (u.trim(), v)));
+        match parsed {
+            Some((unit, v)) if v.is_finite() && v >= 0.0 => config.set_floor(unit, v),
+            _ => anyhow::bail!("--floor {spec}: expected UNIT=VALUE with VALUE >= 0, e.g. rad=0.05"),
+        }
+    }
     if let Some(names) = &args.fields {
         config.fields = names
             .iter()

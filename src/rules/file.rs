@@ -100,6 +100,7 @@ struct RawSource {
     min_confidence: Option<f64>,
     margin: Option<f64>,
     jackknife: Option<f64>,
+    floors: Option<std::collections::BTreeMap<String, f64>>,
     min_flights: Option<u32>,
     fields: Option<Vec<String>>,
 }
@@ -223,7 +224,10 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<Rule>, RuleFileError> {
         let id = raw_rule.id.get_ref().trim().to_string();
         if let Some(&first) = first_seen.get(&id) {
             let (line, _) = line_col(text, first);
-            cx.err(id_at, format!("rule id `{id}` is defined more than once (first at line {line})"));
+            cx.err(
+                id_at,
+                format!("rule id `{id}` is defined more than once (first at line {line})"),
+            );
         } else {
             first_seen.insert(id, id_at);
         }

@@ -90,10 +90,12 @@ pub struct MineConfig {
     pub min_confidence: f64,
     /// Bounds are widened on each side by this fraction of the mined range's width.
     pub margin: f64,
+    /// Plus this absolute amount per unit (see [`DEFAULT_FLOORS`]); units not listed get 0.
+    pub floors: Vec<(String, f64)>,
     /// A phase's rules need rows from at least this many flights: one flight shows one
     /// mission, not what is normal.
     pub min_flights: usize,
-    /// And by this multiple of how far the most extreme flight reaches past the next one.
+    /// Plus this multiple of how far the most extreme flight reaches past the next one.
     pub jackknife: f64,
     pub fields: Vec<Field>,
 }
@@ -105,6 +107,10 @@ impl Default for MineConfig {
             min_support: 0.001,
             min_confidence: 0.99,
             margin: 0.75,
+            floors: DEFAULT_FLOORS
+                .iter()
+                .map(|(u, v)| (u.to_string(), *v))
+                .collect(),
             jackknife: 1.0,
             min_flights: 3,
             fields: DEFAULT_FIELDS.to_vec(),
@@ -114,18 +120,33 @@ impl Default for MineConfig {
 
 /// The absolute part of the widening, per unit: the jitter a 1 Hz mean shows between
 /// flights even when the mined range is tiny (a level hover has near-zero rates).
-pub fn margin_floor(unit: &str) -> f64 {
-    match unit {
-        "rad" => 0.02,
-        "rad/s" => 0.02,
-        "m/s" => 0.2,
-        "m/s/s" => 0.3,
-        "%" => 2.0,
-        "us" => 20.0,
-        "A" => 1.0,
-        "m" => 0.5,
-        "ratio" => 0.05,
-        _ => 0.0,
+pub const DEFAULT_FLOORS: &[(&str, f64)] = &[
+    ("rad", 0.02),
+    ("rad/s", 0.02),
+    ("m/s", 0.2),
+    ("m/s/s", 0.3),
+    ("%", 2.0),
+    ("us", 20.0),
+    ("A", 1.0),
+    ("m", 0.5),
+    ("ratio", 0.05),
+];
+
+impl MineConfig {
+    /// The absolute widening for a unit.
+    pub fn floor(&self, unit: &str) -> f64 {
+        self.floors
+            .iter()
+            .find(|(u, _)| u == unit)
+            .map_or(0.0, |(_, v)| *v)
+    }
+
+    /// Sets one unit's floor (from `--floor UNIT=VALUE`).
+    pub fn set_floor(&mut self, unit: &str, value: f64) {
+        match self.floors.iter_mut().find(|(u, _)| u == unit) {
+            Some(slot) => slot.1 = value,
+            None => self.floors.push((unit.to_string(), value)),
+        }
     }
 }
 
@@ -374,7 +395,7 @@ pub fn mine(flights: &[Flight], config: &MineConfig, command: &str) -> Mined {
                 .filter(|(_, x)| *x >= lo && *x <= hi)
                 .collect();
             let (jk_lo, jk_hi) = jackknife_excess(&values, flights.len());
-            let pad = config.margin * (hi - lo) + margin_floor(f.info().unit);
+            let pad = config.margin * (hi - lo) + config.floor(f.info().unit);
             candidates.push(Candidate {
                 scope: Scope::Phase(*phase),
                 field: f,
@@ -518,6 +539,11 @@ pub fn command_line(inputs: &[String], output: &str, config: &MineConfig) -> Str
     if config.margin != d.margin {
         let _ = write!(s, " --margin {}", config.margin);
     }
+    for (unit, v) in &config.floors {
+        if config.floor(unit) != d.floor(unit) || !d.floors.iter().any(|(u, _)| u == unit) {
+            let _ = write!(s, " --floor {unit}={v}");
+        }
+    }
     if config.jackknife != d.jackknife {
         let _ = write!(s, " --jackknife {}", config.jackknife);
     }
@@ -577,6 +603,13 @@ pub fn to_toml(m: &Mined) -> String {
     let _ = writeln!(s, "min_support = {}", m.config.min_support);
     let _ = writeln!(s, "min_confidence = {}", m.config.min_confidence);
     let _ = writeln!(s, "margin = {}", m.config.margin);
+    let floors: Vec<String> = m
+        .config
+        .floors
+        .iter()
+        .map(|(u, v)| format!("{} = {v}", quote(u)))
+        .collect();
+    let _ = writeln!(s, "floors = {{ {} }}", floors.join(", "));
     let _ = writeln!(s, "jackknife = {}", m.config.jackknife);
     let _ = writeln!(s, "min_flights = {}", m.config.min_flights);
     let names: Vec<String> = m.config.fields.iter().map(|f| quote(f.name())).collect();
