@@ -236,13 +236,21 @@ fn rules_mined_without_one_flight_flag_the_wind_and_baro_faults() {
         let mined = mine::mine(&train, &MineConfig::default(), "test").rules;
         let mined_only = RuleSet::new(mined.clone());
         let with_domain = RuleSet::new(mined.into_iter().chain(domain.clone()).collect());
-        for (file, set, label, min_share) in [
+        // (fixture, rules, share of fault rows flagged at least, first alert at most, s)
+        for (file, set, label, min_share, max_delay) in [
             // The mined ranges alone see the wind (attitude, rates, motor outputs) ...
-            ("wind_strong_01.tlog", &mined_only, "mined", 0.6),
-            // ... and the baro outage's consequences (frozen height, climb, descent back);
-            ("baro_failure_01.tlog", &mined_only, "mined", 0.6),
+            ("wind_strong_01.tlog", &mined_only, "mined", 0.6, 5.0),
+            // ... and the baro outage's consequences (frozen height estimate, the climb it
+            // causes and the descent back), which take a few seconds to build up;
+            ("baro_failure_01.tlog", &mined_only, "mined", 0.6, 20.0),
             // the SYS_STATUS health rule sees the outage itself from its first row.
-            ("baro_failure_01.tlog", &with_domain, "mined+domain", 0.95),
+            (
+                "baro_failure_01.tlog",
+                &with_domain,
+                "mined+domain",
+                0.95,
+                1.0,
+            ),
         ] {
             let d = detection(set, file);
             eprintln!(
@@ -271,7 +279,7 @@ fn rules_mined_without_one_flight_flag_the_wind_and_baro_faults() {
                 d.outside_why
             );
             assert!(
-                d.first_alert_after_onset.is_some_and(|s| s <= 10.0),
+                d.first_alert_after_onset.is_some_and(|s| s <= max_delay),
                 "{file} ({label}): first alert {:?}",
                 d.first_alert_after_onset
             );
