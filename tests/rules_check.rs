@@ -602,3 +602,26 @@ fn mine_command_writes_a_file_lint_accepts() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("nope.tlog"));
 }
+
+#[test]
+fn strict_bounds_exclude_the_bound_itself() {
+    let text = GOOD.replace("min = 31\nmax = 100", "above = 0\nbelow = 100");
+    let set = RuleSet::from_toml_str("strict.toml", &text).unwrap();
+    let at = |x: f64| {
+        set.check(&row_with(Phase::OnMission, Field::Throttle, x))
+            .violations
+    };
+    assert_eq!(at(0.0).len(), 1);
+    assert_eq!(at(0.0)[0].direction, Direction::Below);
+    assert_eq!(at(100.0).len(), 1);
+    assert_eq!(at(100.0)[0].direction, Direction::Above);
+    assert!(at(1e-300).is_empty());
+    assert!(at(99.999_999).is_empty());
+    assert!(at(f64::NAN).is_empty());
+    assert_eq!(
+        set.check(&row_with(Phase::OnMission, Field::Throttle, f64::NAN))
+            .not_checked,
+        1
+    );
+    assert_eq!(at(f64::INFINITY)[0].bound, 100.0);
+}

@@ -56,6 +56,32 @@ struct FieldCheck {
     armed: u8,
 }
 
+/// An unguarded rule on a field, as a closed interval (a strict bound is stored as the
+/// next representable value, so `x > v` becomes `x >= next_up(v)`): the hot loop.
+#[derive(Debug, Clone, Copy)]
+struct Plain {
+    lo: f64,
+    hi: f64,
+    field: u32,
+    rule: u32,
+}
+
+fn next_up(v: f64) -> f64 {
+    if v.is_nan() || v == f64::INFINITY {
+        v
+    } else if v == 0.0 {
+        f64::from_bits(1)
+    } else if v > 0.0 {
+        f64::from_bits(v.to_bits() + 1)
+    } else {
+        f64::from_bits(v.to_bits() - 1)
+    }
+}
+
+fn next_down(v: f64) -> f64 {
+    -next_up(-v)
+}
+
 /// A rule on latencies or gaps: few, and they search the row's lists.
 #[derive(Debug, Clone)]
 struct OtherCheck {
@@ -78,6 +104,7 @@ enum Kind {
 /// The rules of one phase (its own and the universal ones), in file order.
 #[derive(Debug, Clone, Default)]
 struct PhasePlan {
+    plain: Vec<Plain>,
     fields: Vec<FieldCheck>,
     others: Vec<OtherCheck>,
 }
@@ -119,6 +146,25 @@ pub(super) fn compile(rules: &[Rule]) -> Plan {
                                 | hi.map_or(0, |h| if h.strict { HI_STRICT } else { 0 }),
                         ),
                     };
+                    if armed == ARMED_ANY && guard_field == NO_FIELD {
+                        let lo = if strict & LO_STRICT != 0 {
+                            next_up(lo)
+                        } else {
+                            lo
+                        };
+                        let hi = if strict & HI_STRICT != 0 {
+                            next_down(hi)
+                        } else {
+                            hi
+                        };
+                        plan.plain.push(Plain {
+                            lo,
+                            hi,
+                            field: f.index() as u32,
+                            rule: i as u32,
+                        });
+                        continue;
+                    }
                     plan.fields.push(FieldCheck {
                         lo,
                         hi,
@@ -200,6 +246,30 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
     };
     let values = &row.values[..];
     let mut not_checked = 0usize;
+    for c in &phase.plain {
+        let x = values[c.field as usize];
+        // One comparison pair for the common case; NaN (missing) fails it too and is
+        // counted as not checked, never as a violation.
+        if !(x >= c.lo && x <= c.hi) {
+            if x.is_nan() {
+                not_checked += 1;
+                continue;
+            }
+            let rule = &rules[c.rule as usize];
+            if let Some((bound, distance, direction)) = rule.condition.test(x) {
+                out.violations.push(violation(
+                    rule,
+                    c.rule as usize,
+                    x,
+                    bound,
+                    distance,
+                    direction,
+                    None,
+                    true,
+                ));
+            }
+        }
+    }
     for c in &phase.fields {
         let x = values[c.field as usize];
         // NaN (missing) fails every comparison below, so it is counted, never violated.
@@ -252,7 +322,7 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
         }
     }
     out.not_checked = not_checked;
-    out.checked = phase.fields.len() + phase.others.len() - not_checked;
+    out.checked = phase.plain.len() + phase.fields.len() + phase.others.len() - not_checked;
     out
 }
 
@@ -330,4 +400,22 @@ pub fn fields_used(rules: &[Rule]) -> Vec<Field> {
     f.sort();
     f.dedup();
     f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn next_up_and_down_step_one_value() {
+        for v in [0.0, 1.0, -1.0, 10.5, -0.0009, 1e-300, f64::MAX / 2.0] {
+            assert!(next_up(v) > v && next_down(v) < v, "{v}");
+            assert!(
+                !(next_up(v) > v && next_up(v) < next_up(next_up(v)))
+                    || next_up(v) - v <= v.abs() * 1e-15 + 1e-300
+            );
+        }
+        assert_eq!(next_up(f64::INFINITY), f64::INFINITY);
+        assert_eq!(next_down(f64::NEG_INFINITY), f64::NEG_INFINITY);
+    }
 }
