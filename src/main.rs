@@ -233,10 +233,14 @@ fn cmd_mine(args: MineArgs) -> anyhow::Result<ExitCode> {
         ..Default::default()
     };
     for spec in &args.floors {
-        let parsed = spec.split_once('=').and_then(|(u, v)| v.trim().parse::<f64>().ok().map(|v| (u.trim(), v)));
+        let parsed = spec
+            .split_once('=')
+            .and_then(|(u, v)| v.trim().parse::<f64>().ok().map(|v| (u.trim(), v)));
         match parsed {
             Some((unit, v)) if v.is_finite() && v >= 0.0 => config.set_floor(unit, v),
-            _ => anyhow::bail!("--floor {spec}: expected UNIT=VALUE with VALUE >= 0, e.g. rad=0.05"),
+            _ => {
+                anyhow::bail!("--floor {spec}: expected UNIT=VALUE with VALUE >= 0, e.g. rad=0.05")
+            }
         }
     }
     if let Some(names) = &args.fields {
