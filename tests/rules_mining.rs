@@ -84,12 +84,12 @@ fn leave_one_flight_out_flags_at_most_one_percent() {
     );
 }
 
-/// Parameter sweep for the notes: `RADD_SWEEP=1 cargo test --test rules_mining sweep -- --nocapture`.
+/// Parameter sweep for the notes, not a check:
+/// `RADD_SWEEP=0.5,0.75:1:3:100 cargo test --test rules_mining sweep -- --ignored --nocapture`.
 #[test]
+#[ignore = "measurement helper for notes/rules.md"]
 fn sweep() {
-    let Ok(spec) = std::env::var("RADD_SWEEP") else {
-        return;
-    };
+    let spec = std::env::var("RADD_SWEEP").unwrap_or_else(|_| "0.25,0.5,0.75,1.0".into());
     let flights = normals();
     for m in spec.split(',') {
         // `MARGIN` or `MARGIN:JACKKNIFE:MIN_FLIGHTS:BINS`.
@@ -347,12 +347,11 @@ fn domain_rules_are_quiet_on_normal_flights() {
     assert_eq!(flagged, 0, "{why:#?}");
 }
 
-/// Detection table for the notes: `RADD_REPORT=1 cargo test --test rules_mining report -- --nocapture`.
+/// Detection table for the notes, not a check:
+/// `cargo test --test rules_mining report -- --ignored --nocapture`.
 #[test]
+#[ignore = "measurement helper for notes/rules.md"]
 fn report() {
-    if std::env::var("RADD_REPORT").is_err() {
-        return;
-    }
     let builtin = RuleSet::builtin();
     let mined = RuleSet::from_toml_str("copter.toml", radd::rules::BUILTIN_COPTER).unwrap();
     for file in [
