@@ -84,22 +84,23 @@ fn leave_one_flight_out_flags_at_most_one_percent() {
     );
 }
 
-/// Parameter sweep for the notes: `RADD_SWEEP=1 cargo test --test rules_mining sweep -- --nocapture`.
+/// Parameter sweep for the notes, not a check:
+/// `RADD_SWEEP=0.5,0.75:1:3:100 cargo test --test rules_mining sweep -- --ignored --nocapture`.
 #[test]
+#[ignore = "measurement helper for notes/rules.md"]
 fn sweep() {
-    let Ok(spec) = std::env::var("RADD_SWEEP") else {
-        return;
-    };
+    let spec = std::env::var("RADD_SWEEP").unwrap_or_else(|_| "0.25,0.5,0.75,1.0".into());
     let flights = normals();
     for m in spec.split(',') {
-        let (margin, floor_scale): (f64, f64) = match m.split_once(':') {
-            Some((a, b)) => (a.parse().unwrap(), b.parse().unwrap()),
-            None => (m.parse().unwrap(), 1.0),
-        };
-        let _ = floor_scale;
+        // `MARGIN` or `MARGIN:JACKKNIFE:MIN_FLIGHTS:BINS`.
+        let parts: Vec<f64> = m.split(':').map(|x| x.parse().unwrap()).collect();
+        let d = MineConfig::default();
         let config = MineConfig {
-            margin,
-            ..MineConfig::default()
+            margin: parts[0],
+            jackknife: parts.get(1).copied().unwrap_or(d.jackknife),
+            min_flights: parts.get(2).map_or(d.min_flights, |x| *x as usize),
+            bins: parts.get(3).map_or(d.bins, |x| *x as usize),
+            ..d
         };
         let mut worst: f64 = 0.0;
         let mut tf = 0;
@@ -135,7 +136,7 @@ fn sweep() {
             det.push(format!("{name} {f}/{r}"));
         }
         eprintln!(
-            "margin {margin}: overall {:.2} % worst {:.2} %  {:?}\n  {}",
+            "margin:jackknife:min_flights {m}: overall {:.2} % worst {:.2} %  {:?}\n  {}",
             100.0 * tf as f64 / tr as f64,
             100.0 * worst,
             det,
@@ -161,7 +162,9 @@ fn fault_windows(file: &str) -> Vec<(f64, f64)> {
         .iter()
         .map(|f| {
             let start = f["start_boot_ms"].as_f64().unwrap() / 1000.0;
-            let mut end = f["end_boot_ms"].as_f64().unwrap() / 1000.0;
+            let mut end = f["end_boot_ms"]
+                .as_f64()
+                .map_or(f64::INFINITY, |e| e / 1000.0);
             if let Some(after) = f["aftermath_end_us"].as_f64() {
                 end = end.max(start + (after - f["start_us"].as_f64().unwrap()) / 1e6);
             }
@@ -233,13 +236,21 @@ fn rules_mined_without_one_flight_flag_the_wind_and_baro_faults() {
         let mined = mine::mine(&train, &MineConfig::default(), "test").rules;
         let mined_only = RuleSet::new(mined.clone());
         let with_domain = RuleSet::new(mined.into_iter().chain(domain.clone()).collect());
-        for (file, set, label, min_share) in [
+        // (fixture, rules, share of fault rows flagged at least, first alert at most, s)
+        for (file, set, label, min_share, max_delay) in [
             // The mined ranges alone see the wind (attitude, rates, motor outputs) ...
-            ("wind_strong_01.tlog", &mined_only, "mined", 0.6),
-            // ... and the baro outage's consequences (frozen height, climb, descent back);
-            ("baro_failure_01.tlog", &mined_only, "mined", 0.6),
+            ("wind_strong_01.tlog", &mined_only, "mined", 0.6, 5.0),
+            // ... and the baro outage's consequences (frozen height estimate, the climb it
+            // causes and the descent back), which take a few seconds to build up;
+            ("baro_failure_01.tlog", &mined_only, "mined", 0.6, 20.0),
             // the SYS_STATUS health rule sees the outage itself from its first row.
-            ("baro_failure_01.tlog", &with_domain, "mined+domain", 0.95),
+            (
+                "baro_failure_01.tlog",
+                &with_domain,
+                "mined+domain",
+                0.95,
+                1.0,
+            ),
         ] {
             let d = detection(set, file);
             eprintln!(
@@ -268,7 +279,7 @@ fn rules_mined_without_one_flight_flag_the_wind_and_baro_faults() {
                 d.outside_why
             );
             assert!(
-                d.first_alert_after_onset.is_some_and(|s| s <= 10.0),
+                d.first_alert_after_onset.is_some_and(|s| s <= max_delay),
                 "{file} ({label}): first alert {:?}",
                 d.first_alert_after_onset
             );
@@ -334,4 +345,33 @@ fn domain_rules_are_quiet_on_normal_flights() {
         "domain rules were hardly ever checked: {checked}"
     );
     assert_eq!(flagged, 0, "{why:#?}");
+}
+
+/// Detection table for the notes, not a check:
+/// `cargo test --test rules_mining report -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement helper for notes/rules.md"]
+fn report() {
+    let builtin = RuleSet::builtin();
+    let mined = RuleSet::from_toml_str("copter.toml", radd::rules::BUILTIN_COPTER).unwrap();
+    for file in [
+        "wind_strong_01.tlog",
+        "wind_moderate_01.tlog",
+        "baro_failure_01.tlog",
+        "actuator_degraded_01.tlog",
+        "motor_failure_crash_01.tlog",
+    ] {
+        for (label, set) in [("copter", &mined), ("copter+domain", &builtin)] {
+            let d = detection(set, file);
+            eprintln!(
+                "| {file} | {label} | {}/{} ({:.0} %) | {}/{} | {:?} |",
+                d.inside_flagged,
+                d.inside,
+                100.0 * d.inside_flagged as f64 / d.inside.max(1) as f64,
+                d.outside_flagged,
+                d.outside,
+                d.first_alert_after_onset.map(|s| (s * 10.0).round() / 10.0)
+            );
+        }
+    }
 }
