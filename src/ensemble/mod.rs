@@ -20,6 +20,7 @@ pub mod features;
 pub mod kmeans;
 pub mod lof;
 pub mod model;
+pub mod neighbours;
 pub mod ocsvm;
 pub mod optics;
 pub mod scaler;

@@ -4,8 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use linfa_nn::distance::L2Dist;
-use linfa_nn::{KdTree, NearestNeighbour, NearestNeighbourIndex};
+use linfa_nn::{KdTree, NearestNeighbour};
 use ndarray::{Array2, ArrayView1};
+
+use super::neighbours::Columns;
 use rand::SeedableRng;
 use rand::seq::index::sample;
 use rand_xoshiro::Xoshiro256Plus;
@@ -55,7 +57,8 @@ pub struct TrainConfig {
     /// Each detector's threshold is this quantile of its scores on held-back rows.
     pub quantile: f64,
     pub seed: u64,
-    /// Most training rows the neighbour-based detectors keep (seeded sample).
+    /// Most training rows the detectors keep (seeded sample): bounds the cost of scoring a
+    /// row, which scans them all, whatever the size of the training set.
     pub max_rows: usize,
     pub kmeans: KMeansParams,
     pub dbscan: DbscanParams,
@@ -74,7 +77,7 @@ impl Default for TrainConfig {
             holdout_every: 3,
             quantile: 0.99,
             seed: 1,
-            max_rows: 5000,
+            max_rows: 2000,
             kmeans: KMeansParams::default(),
             dbscan: DbscanParams::default(),
             optics: OpticsParams::default(),
@@ -125,15 +128,9 @@ pub struct Model {
     pub ocsvm: OcsvmDetector,
     pub config: TrainConfig,
     pub provenance: Provenance,
+    /// The reference points laid out for scoring, rebuilt on load.
     #[serde(skip)]
-    arrays: Arrays,
-}
-
-/// The reference points as arrays the k-d trees can borrow.
-#[derive(Debug, Clone, PartialEq, Default)]
-struct Arrays {
-    reference: Array2<f64>,
-    core: Array2<f64>,
+    columns: Columns,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -343,7 +340,7 @@ impl Model {
                 rows: n,
                 ..Provenance::default()
             },
-            arrays: Arrays::default(),
+            columns: Columns::default(),
         };
         model.sanitise_thresholds();
         model.prepare();
@@ -359,11 +356,7 @@ impl Model {
     }
 
     fn prepare(&mut self) {
-        let reference = self.reference.to_array();
-        let core = reference
-            .slice(ndarray::s![..self.dbscan.n_core.min(reference.nrows()), ..])
-            .to_owned();
-        self.arrays = Arrays { reference, core };
+        self.columns = Columns::new(&self.reference, |j| !self.scaler.is_ignored(j));
     }
 
     /// Sets every detector's threshold to the `q` quantile of its scores on `flights`,
@@ -459,12 +452,9 @@ impl Model {
 
     /// A scorer for one stream of rows.
     pub fn scorer(&self) -> Scorer<'_> {
-        let reference = KdTree.from_batch(&self.arrays.reference, L2Dist).ok();
-        let core = KdTree.from_batch(&self.arrays.core, L2Dist).ok();
         Scorer {
             model: self,
-            reference,
-            core,
+            acc: Vec::with_capacity(self.reference.len()),
             state: FeatureState::new(),
             raw: vec![0.0; self.features.len()],
             z: vec![0.0; self.features.len()],
@@ -670,8 +660,7 @@ fn now_utc() -> String {
 /// previous row.
 pub struct Scorer<'m> {
     model: &'m Model,
-    reference: Option<Box<dyn NearestNeighbourIndex<f64> + Send + Sync + 'm>>,
-    core: Option<Box<dyn NearestNeighbourIndex<f64> + Send + Sync + 'm>>,
+    acc: Vec<f64>,
     state: FeatureState,
     raw: Vec<f64>,
     z: Vec<f64>,
@@ -723,27 +712,16 @@ impl Scorer<'_> {
                 m.features[j], self.raw[j]
             ));
         }
-        let (Some(reference), Some(core)) = (&self.reference, &self.core) else {
+        if m.columns.is_empty() {
             return Verdict::not_scored("the model has no reference points".into());
-        };
-        let x = ArrayView1::from(&self.z[..]);
-        self.knn.clear();
-        match reference.k_nearest(x, m.k_query()) {
-            Ok(found) => self
-                .knn
-                .extend(found.into_iter().map(|(p, i)| (i, distance_views(p, x)))),
-            Err(e) => return Verdict::not_scored(format!("neighbour search failed: {e}")),
         }
-        let n_core = m.dbscan.n_core;
-        let nearest_core = match self.knn.iter().find(|(i, _)| *i < n_core) {
-            Some(&(_, d)) => d,
-            None => match core.k_nearest(x, 1) {
-                Ok(found) => found
-                    .first()
-                    .map_or(f64::INFINITY, |(p, _)| distance_views(*p, x)),
-                Err(e) => return Verdict::not_scored(format!("neighbour search failed: {e}")),
-            },
-        };
+        let nearest_core = m.columns.search(
+            &self.z,
+            m.k_query(),
+            m.dbscan.n_core,
+            &mut self.acc,
+            &mut self.knn,
+        );
         let q = Query {
             x: &self.z,
             knn: &self.knn,
