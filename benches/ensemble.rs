@@ -54,7 +54,8 @@ fn bench(c: &mut Criterion) {
     let raw = five_thousand(&cfg, &flights);
     assert_eq!(raw.len(), 5000);
     let big = Model::fit(&raw, &cfg).unwrap();
-    let probe = &flights[3];
+    // Airborne rows of a normal flight: the rows a model actually judges.
+    let probe: Vec<Row> = flights[3].iter().filter(|r| r.phase != Phase::Initialisation).cloned().collect();
 
     for (name, model) in [("builtin", Model::builtin_ref()), ("5000_rows", &big)] {
         c.bench_function(&format!("score_row/{name}"), |b| {

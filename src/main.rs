@@ -23,6 +23,17 @@ enum Command {
     Rows(RowsArgs),
     /// Train the five-model ensemble on logs of normal flights and save it.
     Train(TrainArgs),
+    /// Judge every row with the five-model ensemble and print the verdicts (JSON lines).
+    Score(ScoreArgs),
+}
+
+#[derive(clap::Args)]
+struct ScoreArgs {
+    #[command(flatten)]
+    src: SourceArgs,
+    /// A model made by `radd train` (default: the one built in).
+    #[arg(long)]
+    model: Option<std::path::PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -109,6 +120,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Rows(args) => cmd_rows(args),
         Command::Train(args) => cmd_train(args),
+        Command::Score(args) => cmd_score(args),
     };
     match result {
         Ok(code) => code,
@@ -233,4 +245,45 @@ fn cmd_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_score(args: ScoreArgs) -> anyhow::Result<ExitCode> {
+    use radd::ensemble::Model;
+    let loaded = args.model.as_deref().map(Model::load).transpose()?;
+    let model = loaded.as_ref().unwrap_or_else(|| Model::builtin_ref());
+    let mut scorer = model.scorer();
+    let mut stream = open_stream(&args.src)?;
+    let live = args.src.follow || ingest::live::is_address(&args.src.source);
+    let mut out = BufWriter::new(io::stdout().lock());
+    let mut alerts = 0u64;
+    while let Some(item) = stream.next() {
+        if radd::stop_requested() {
+            break;
+        }
+        let Item::Row(row) = item else {
+            report(&item);
+            continue;
+        };
+        let v = scorer.score(&row);
+        alerts += u64::from(v.anomalous);
+        let mut line = serde_json::Map::new();
+        line.insert("t".into(), row.t.into());
+        line.insert("phase".into(), row.phase.name().into());
+        line.insert("explain".into(), v.explain().into());
+        line.insert("verdict".into(), serde_json::to_value(&v)?);
+        output::write_jsonl(&mut out, &line)?;
+        if live {
+            out.flush()?;
+        }
+    }
+    out.flush()?;
+    summary(&stream);
+    eprintln!("radd: {alerts} of {} rows anomalous by the ensemble", stream.rows());
+    Ok(if stream.rows() == 0 {
+        ExitCode::from(EXIT_ERROR)
+    } else if alerts > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
