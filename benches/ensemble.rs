@@ -55,7 +55,11 @@ fn bench(c: &mut Criterion) {
     assert_eq!(raw.len(), 5000);
     let big = Model::fit(&raw, &cfg).unwrap();
     // Airborne rows of a normal flight: the rows a model actually judges.
-    let probe: Vec<Row> = flights[3].iter().filter(|r| r.phase != Phase::Initialisation).cloned().collect();
+    let probe: Vec<Row> = flights[3]
+        .iter()
+        .filter(|r| r.phase != Phase::Initialisation)
+        .cloned()
+        .collect();
 
     for (name, model) in [("builtin", Model::builtin_ref()), ("5000_rows", &big)] {
         c.bench_function(&format!("score_row/{name}"), |b| {

@@ -529,7 +529,6 @@ impl Model {
                 });
             }
         }
-        check_svm(&value).map_err(|what| ModelError::Invalid { path: p(), what })?;
         let mut model: Model = serde_json::from_value(value).map_err(|e| ModelError::Invalid {
             path: p(),
             what: e.to_string(),
@@ -591,6 +590,7 @@ impl Model {
         {
             return Err("a stored value is not finite".into());
         }
+        self.ocsvm.validate(d)?;
         self.vote.validate()
     }
 
@@ -600,36 +600,6 @@ impl Model {
             .ignored()
             .filter_map(|j| self.features.get(j).copied())
             .collect()
-    }
-}
-
-/// The SVM's support vectors must have one value per feature and the kernel must be the
-/// RBF one: linfa would panic or silently truncate otherwise.
-fn check_svm(v: &serde_json::Value) -> Result<(), String> {
-    let d = v
-        .get("features")
-        .and_then(|f| f.as_array())
-        .map_or(0, |f| f.len());
-    let svm = v.pointer("/ocsvm/svm").ok_or("no `ocsvm.svm`")?;
-    if svm
-        .pointer("/kernel_method/Gaussian")
-        .and_then(|g| g.as_f64())
-        .is_none_or(|g| g.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
-    {
-        return Err("the one-class SVM kernel is not an RBF kernel with a positive width".into());
-    }
-    let dim = svm
-        .pointer("/sep_hyperplane/WeightedCombination/dim")
-        .and_then(|x| x.as_array());
-    match dim
-        .map(|x| x.iter().filter_map(|n| n.as_u64()).collect::<Vec<_>>())
-        .as_deref()
-    {
-        Some([_, cols]) if *cols == d as u64 => Ok(()),
-        Some(other) => Err(format!(
-            "{d} features but the SVM's support vectors have shape {other:?}"
-        )),
-        None => Err("the one-class SVM has no support vectors".into()),
     }
 }
 

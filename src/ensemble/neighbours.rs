@@ -3,9 +3,9 @@
 //!
 //! Training finds every reference point's neighbours with linfa-nn's k-d tree. For one
 //! new row, though, a k-d tree over 17 standardised features prunes little (≈ 2 000
-//! points give only 7 levels of splits) and linfa-nn's query costs ≈ 19 µs of CPU; the
-//! scan below does the same exact search in a few µs, because the inner loop runs down
-//! one feature's column for all points and vectorises.
+//! points give only 7 levels of splits): linfa-nn's query measured ≈ 19 µs of CPU against
+//! ≈ 13 µs for the same exact search by the scan below, whose inner loop runs down one
+//! feature's column for all points and vectorises.
 
 use super::detector::Points;
 

@@ -5,7 +5,7 @@ use linfa::DatasetBase;
 use linfa::dataset::Pr;
 use linfa::traits::Fit;
 use linfa_svm::Svm;
-use ndarray::{Array1, ArrayView1};
+use ndarray::Array1;
 use rand::SeedableRng;
 use rand::seq::index::sample;
 use rand_xoshiro::Xoshiro256Plus;
@@ -34,17 +34,88 @@ impl Default for OcsvmParams {
     }
 }
 
+/// The fitted SVM kept as what scoring needs: support vectors, their weights, rho. (A
+/// flat copy of linfa's `Svm`: its decision value `weighted_sum(x) − rho`, summed in the
+/// same order, ≈ 2× faster than through ndarray row views.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OcsvmDetector {
     pub gamma: f64,
+    /// Training rows the SVM saw.
     pub rows: usize,
-    pub svm: Svm<f64, bool>,
+    pub support: Points,
+    pub coef: Vec<f64>,
+    pub rho: f64,
     pub threshold: f64,
 }
 
 impl OcsvmDetector {
     fn decision(&self, x: &[f64]) -> f64 {
-        self.svm.rho - self.svm.weighted_sum(&ArrayView1::from(x))
+        // linfa's RBF kernel is exp(−‖a − b‖² / eps) with eps = 1 / gamma.
+        let eps = 1.0 / self.gamma;
+        let mut sum = 0.0;
+        for (i, &c) in self.coef.iter().enumerate() {
+            let d2: f64 = self
+                .support
+                .row(i)
+                .iter()
+                .zip(x)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            sum += (-d2 / eps).exp() * c;
+        }
+        self.rho - sum
+    }
+
+    /// Support vectors of one width and finite weights, as scoring expects.
+    pub fn validate(&self, dim: usize) -> Result<(), String> {
+        if self.support.dim != dim || self.support.data.len() % dim.max(1) != 0 {
+            return Err(format!(
+                "{dim} features but the SVM's support vectors have {}",
+                self.support.dim
+            ));
+        }
+        if self.coef.len() != self.support.len() || self.coef.is_empty() {
+            return Err(format!(
+                "{} support vectors but {} weights",
+                self.support.len(),
+                self.coef.len()
+            ));
+        }
+        let finite = self
+            .coef
+            .iter()
+            .chain(&self.support.data)
+            .chain([&self.rho])
+            .all(|v| v.is_finite());
+        if !(finite && self.gamma.is_finite() && self.gamma > 0.0) {
+            return Err(
+                "the SVM has a value that is not finite, or a gamma that is not positive".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+impl OcsvmDetector {
+    fn from_svm(svm: &Svm<f64, bool>, x: &Points, gamma: f64) -> OcsvmDetector {
+        let mut support = Points::new(x.dim);
+        let mut coef = Vec::new();
+        // The same rows, in the same order, as linfa keeps as support vectors.
+        for (i, &a) in svm.alpha.iter().enumerate() {
+            if a.abs() > 100.0 * f64::EPSILON && i < x.len() {
+                support.push(x.row(i));
+                coef.push(a);
+            }
+        }
+        // Threshold 0 is the SVM's own boundary, until calibrated on held-back rows.
+        OcsvmDetector {
+            gamma,
+            rows: x.len(),
+            support,
+            coef,
+            rho: svm.rho,
+            threshold: 0.0,
+        }
     }
 }
 
@@ -85,13 +156,7 @@ impl Detector for OcsvmDetector {
             .gaussian_kernel(1.0 / gamma)
             .fit(&ds)
             .map_err(|e| FitError::Failed(Self::NAME, e.to_string()))?;
-        // Threshold 0 is the SVM's own boundary, until calibrated on held-back rows.
-        Ok(OcsvmDetector {
-            gamma,
-            rows: x.len(),
-            svm,
-            threshold: 0.0,
-        })
+        Ok(OcsvmDetector::from_svm(&svm, &x, gamma))
     }
 
     fn score(&self, q: &Query<'_>) -> f64 {
@@ -115,8 +180,40 @@ impl Detector for OcsvmDetector {
     fn explain(&self, score: f64) -> String {
         format!(
             "OCSVM: {score:.3} outside the boundary of {} support vectors (limit {:.3})",
-            self.svm.nsupport(),
+            self.coef.len(),
             self.threshold
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::ArrayView1;
+
+    #[test]
+    fn flat_copy_decides_as_linfa_does() {
+        let mut x = Points::new(2);
+        for i in 0..120 {
+            let f = f64::from(i);
+            x.push(&[(f * 0.7).sin() * 2.0, (f * 0.3).cos()]);
+        }
+        let arr = x.to_array();
+        let ds = DatasetBase::new(arr, Array1::from_elem(120, ()));
+        let svm = Svm::<f64, Pr>::params()
+            .nu_weight(0.1)
+            .gaussian_kernel(2.0)
+            .fit(&ds)
+            .unwrap();
+        let d = OcsvmDetector::from_svm(&svm, &x, 0.5);
+        assert_eq!(d.coef.len(), svm.nsupport());
+        for probe in [[0.0, 0.0], [1.5, -0.5], [5.0, 5.0]] {
+            let linfa = svm.rho - svm.weighted_sum(&ArrayView1::from(&probe[..]));
+            assert!(
+                (d.decision(&probe) - linfa).abs() < 1e-12,
+                "{} vs {linfa}",
+                d.decision(&probe)
+            );
+        }
     }
 }
