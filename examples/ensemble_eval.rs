@@ -44,14 +44,18 @@ fn main() -> anyhow::Result<()> {
             ));
         }
     }
-    let only = std::env::args().nth(1);
+    // Optional: a name filter, and the threshold quantile (default 0.99).
+    let only = std::env::args().nth(1).filter(|s| !s.is_empty());
+    let quantile: Option<f64> = std::env::args().nth(2).and_then(|q| q.parse().ok());
+
     let with_init = TrainConfig {
         include_initialisation: true,
         ..TrainConfig::default()
     };
     configs.push(("extended std +INIT".into(), with_init));
     let mut evals: Vec<Evaluation> = Vec::new();
-    for (name, cfg) in configs {
+    for (name, mut cfg) in configs {
+        cfg.quantile = quantile.unwrap_or(cfg.quantile);
         if only.as_deref().is_some_and(|o| !name.contains(o)) {
             continue;
         }
