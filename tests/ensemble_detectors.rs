@@ -200,6 +200,8 @@ fn broken_model_files_give_clear_errors() {
     );
     let e = load(&json.replacen("\"features\":[\"roll\"", "\"features\":[\"rolls\"", 1));
     assert!(e.contains("unknown feature `rolls`"), "{e}");
+    let e = load(&json.replacen("\"k\":14", "\"k\":100000000000", 1));
+    assert!(e.contains("LOF k 100000000000"), "{e}");
     let e = load("[1, 2]");
     assert!(e.contains("no `format` key"), "{e}");
     let missing = dir.path().join("none.json");

@@ -458,7 +458,7 @@ impl Model {
             state: FeatureState::new(),
             raw: vec![0.0; self.features.len()],
             z: vec![0.0; self.features.len()],
-            knn: Vec::with_capacity(self.k_query()),
+            knn: Vec::with_capacity(self.k_query().min(self.reference.len())),
         }
     }
 
@@ -576,6 +576,12 @@ impl Model {
         }
         if self.dbscan.n_core == 0 || self.dbscan.n_core > n {
             return Err(format!("{} DBSCAN core points of {n}", self.dbscan.n_core));
+        }
+        if self.lof.k >= n || self.optics.min_samples > n {
+            return Err(format!(
+                "LOF k {} and OPTICS min_samples {} need more than the {n} reference points",
+                self.lof.k, self.optics.min_samples
+            ));
         }
         if self.lof.k == 0 || self.optics.min_samples < 2 {
             return Err("LOF needs k ≥ 1 and OPTICS min_samples ≥ 2".into());
