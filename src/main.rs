@@ -256,7 +256,7 @@ fn cmd_score(args: ScoreArgs) -> anyhow::Result<ExitCode> {
     let live = args.src.follow || ingest::live::is_address(&args.src.source);
     let mut out = BufWriter::new(io::stdout().lock());
     let mut alerts = 0u64;
-    while let Some(item) = stream.next() {
+    for item in stream.by_ref() {
         if radd::stop_requested() {
             break;
         }
