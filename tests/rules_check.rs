@@ -574,7 +574,7 @@ fn mine_command_writes_a_file_lint_accepts() {
         text.contains("--margin 0.5"),
         "the header names the options used"
     );
-    let set = RuleSet::load(&[out.clone()]).unwrap();
+    let set = RuleSet::load(std::slice::from_ref(&out)).unwrap();
     assert!(set.len() > 100, "{}", set.len());
     for r in set.rules() {
         let radd::rules::Provenance::Mined {

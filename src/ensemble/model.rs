@@ -4,8 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use linfa_nn::distance::L2Dist;
-use linfa_nn::{KdTree, NearestNeighbour, NearestNeighbourIndex};
+use linfa_nn::{KdTree, NearestNeighbour};
 use ndarray::{Array2, ArrayView1};
+
+use super::neighbours::Columns;
 use rand::SeedableRng;
 use rand::seq::index::sample;
 use rand_xoshiro::Xoshiro256Plus;
@@ -55,7 +57,8 @@ pub struct TrainConfig {
     /// Each detector's threshold is this quantile of its scores on held-back rows.
     pub quantile: f64,
     pub seed: u64,
-    /// Most training rows the neighbour-based detectors keep (seeded sample).
+    /// Most training rows the detectors keep (seeded sample): bounds the cost of scoring a
+    /// row, which scans them all, whatever the size of the training set.
     pub max_rows: usize,
     pub kmeans: KMeansParams,
     pub dbscan: DbscanParams,
@@ -74,7 +77,7 @@ impl Default for TrainConfig {
             holdout_every: 3,
             quantile: 0.99,
             seed: 1,
-            max_rows: 5000,
+            max_rows: 2000,
             kmeans: KMeansParams::default(),
             dbscan: DbscanParams::default(),
             optics: OpticsParams::default(),
@@ -125,15 +128,9 @@ pub struct Model {
     pub ocsvm: OcsvmDetector,
     pub config: TrainConfig,
     pub provenance: Provenance,
+    /// The reference points laid out for scoring, rebuilt on load.
     #[serde(skip)]
-    arrays: Arrays,
-}
-
-/// The reference points as arrays the k-d trees can borrow.
-#[derive(Debug, Clone, PartialEq, Default)]
-struct Arrays {
-    reference: Array2<f64>,
-    core: Array2<f64>,
+    columns: Columns,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -343,7 +340,7 @@ impl Model {
                 rows: n,
                 ..Provenance::default()
             },
-            arrays: Arrays::default(),
+            columns: Columns::default(),
         };
         model.sanitise_thresholds();
         model.prepare();
@@ -359,11 +356,7 @@ impl Model {
     }
 
     fn prepare(&mut self) {
-        let reference = self.reference.to_array();
-        let core = reference
-            .slice(ndarray::s![..self.dbscan.n_core.min(reference.nrows()), ..])
-            .to_owned();
-        self.arrays = Arrays { reference, core };
+        self.columns = Columns::new(&self.reference, |j| !self.scaler.is_ignored(j));
     }
 
     /// Sets every detector's threshold to the `q` quantile of its scores on `flights`,
@@ -459,16 +452,13 @@ impl Model {
 
     /// A scorer for one stream of rows.
     pub fn scorer(&self) -> Scorer<'_> {
-        let reference = KdTree.from_batch(&self.arrays.reference, L2Dist).ok();
-        let core = KdTree.from_batch(&self.arrays.core, L2Dist).ok();
         Scorer {
             model: self,
-            reference,
-            core,
+            acc: Vec::with_capacity(self.reference.len()),
             state: FeatureState::new(),
             raw: vec![0.0; self.features.len()],
             z: vec![0.0; self.features.len()],
-            knn: Vec::with_capacity(self.k_query()),
+            knn: Vec::with_capacity(self.k_query().min(self.reference.len())),
         }
     }
 
@@ -539,7 +529,6 @@ impl Model {
                 });
             }
         }
-        check_svm(&value).map_err(|what| ModelError::Invalid { path: p(), what })?;
         let mut model: Model = serde_json::from_value(value).map_err(|e| ModelError::Invalid {
             path: p(),
             what: e.to_string(),
@@ -588,6 +577,12 @@ impl Model {
         if self.dbscan.n_core == 0 || self.dbscan.n_core > n {
             return Err(format!("{} DBSCAN core points of {n}", self.dbscan.n_core));
         }
+        if self.lof.k >= n || self.optics.min_samples > n {
+            return Err(format!(
+                "LOF k {} and OPTICS min_samples {} need more than the {n} reference points",
+                self.lof.k, self.optics.min_samples
+            ));
+        }
         if self.lof.k == 0 || self.optics.min_samples < 2 {
             return Err("LOF needs k ≥ 1 and OPTICS min_samples ≥ 2".into());
         }
@@ -601,6 +596,7 @@ impl Model {
         {
             return Err("a stored value is not finite".into());
         }
+        self.ocsvm.validate(d)?;
         self.vote.validate()
     }
 
@@ -610,36 +606,6 @@ impl Model {
             .ignored()
             .filter_map(|j| self.features.get(j).copied())
             .collect()
-    }
-}
-
-/// The SVM's support vectors must have one value per feature and the kernel must be the
-/// RBF one: linfa would panic or silently truncate otherwise.
-fn check_svm(v: &serde_json::Value) -> Result<(), String> {
-    let d = v
-        .get("features")
-        .and_then(|f| f.as_array())
-        .map_or(0, |f| f.len());
-    let svm = v.pointer("/ocsvm/svm").ok_or("no `ocsvm.svm`")?;
-    if svm
-        .pointer("/kernel_method/Gaussian")
-        .and_then(|g| g.as_f64())
-        .is_none_or(|g| g.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
-    {
-        return Err("the one-class SVM kernel is not an RBF kernel with a positive width".into());
-    }
-    let dim = svm
-        .pointer("/sep_hyperplane/WeightedCombination/dim")
-        .and_then(|x| x.as_array());
-    match dim
-        .map(|x| x.iter().filter_map(|n| n.as_u64()).collect::<Vec<_>>())
-        .as_deref()
-    {
-        Some([_, cols]) if *cols == d as u64 => Ok(()),
-        Some(other) => Err(format!(
-            "{d} features but the SVM's support vectors have shape {other:?}"
-        )),
-        None => Err("the one-class SVM has no support vectors".into()),
     }
 }
 
@@ -670,8 +636,7 @@ fn now_utc() -> String {
 /// previous row.
 pub struct Scorer<'m> {
     model: &'m Model,
-    reference: Option<Box<dyn NearestNeighbourIndex<f64> + Send + Sync + 'm>>,
-    core: Option<Box<dyn NearestNeighbourIndex<f64> + Send + Sync + 'm>>,
+    acc: Vec<f64>,
     state: FeatureState,
     raw: Vec<f64>,
     z: Vec<f64>,
@@ -723,27 +688,16 @@ impl Scorer<'_> {
                 m.features[j], self.raw[j]
             ));
         }
-        let (Some(reference), Some(core)) = (&self.reference, &self.core) else {
+        if m.columns.is_empty() {
             return Verdict::not_scored("the model has no reference points".into());
-        };
-        let x = ArrayView1::from(&self.z[..]);
-        self.knn.clear();
-        match reference.k_nearest(x, m.k_query()) {
-            Ok(found) => self
-                .knn
-                .extend(found.into_iter().map(|(p, i)| (i, distance_views(p, x)))),
-            Err(e) => return Verdict::not_scored(format!("neighbour search failed: {e}")),
         }
-        let n_core = m.dbscan.n_core;
-        let nearest_core = match self.knn.iter().find(|(i, _)| *i < n_core) {
-            Some(&(_, d)) => d,
-            None => match core.k_nearest(x, 1) {
-                Ok(found) => found
-                    .first()
-                    .map_or(f64::INFINITY, |(p, _)| distance_views(*p, x)),
-                Err(e) => return Verdict::not_scored(format!("neighbour search failed: {e}")),
-            },
-        };
+        let nearest_core = m.columns.search(
+            &self.z,
+            m.k_query(),
+            m.dbscan.n_core,
+            &mut self.acc,
+            &mut self.knn,
+        );
         let q = Query {
             x: &self.z,
             knn: &self.knn,
