@@ -138,6 +138,17 @@ pub fn load_manifest(path: &Path) -> anyhow::Result<(Manifest, PathBuf)> {
     Ok((manifest, base))
 }
 
+/// The normal flights of a manifest that are not held out, relative to the manifest's
+/// directory, in manifest order: what the bundled rules and model are built from.
+pub fn training_flights(manifest: &Manifest) -> Vec<PathBuf> {
+    manifest
+        .flights
+        .iter()
+        .filter(|f| f.kind == FlightKind::Normal && !f.held_out)
+        .map(|f| f.file.clone())
+        .collect()
+}
+
 /// 1-based line and column of a byte offset.
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];

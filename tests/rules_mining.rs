@@ -13,6 +13,16 @@ fn normal_paths() -> Vec<String> {
         .collect()
 }
 
+/// The flights the shipped rules are mined from: the manifest's normal flights that are not
+/// held out for evaluation.
+fn training_paths() -> Vec<String> {
+    let (manifest, _) = radd::eval::load_manifest(Path::new("fixtures/manifest.toml")).unwrap();
+    radd::eval::training_flights(&manifest)
+        .iter()
+        .map(|p| format!("fixtures/{}", p.display()))
+        .collect()
+}
+
 fn normals() -> &'static Vec<Flight> {
     static F: OnceLock<Vec<Flight>> = OnceLock::new();
     F.get_or_init(|| {
@@ -291,9 +301,13 @@ fn rules_mined_without_one_flight_flag_the_wind_and_baro_faults() {
 fn shipped_copter_rules_are_what_radd_mine_produces() {
     let shipped = std::fs::read_to_string("rules/copter.toml").unwrap();
     let config = MineConfig::default();
-    let paths = normal_paths();
+    let paths = training_paths();
     let command = mine::command_line(&paths, "rules/copter.toml", &config);
-    let mined = mine::mine(normals(), &config, &command);
+    let flights: Vec<Flight> = paths
+        .iter()
+        .map(|p| mine::read_flight(Path::new(p)).unwrap())
+        .collect();
+    let mined = mine::mine(&flights, &config, &command);
     let text = mine::to_toml(&mined);
     assert!(
         shipped.contains(&format!("#   {command}\n")),

@@ -24,8 +24,9 @@ use super::scaler::Scaler;
 use super::vote::{Verdict, Vote, VoteConfig};
 use crate::telemetry::{Phase, Row};
 
-/// The model built into radd: `radd train fixtures/sitl/normal_*.tlog -o
-/// src/ensemble/default_model.json` (a test re-trains it and checks it is identical).
+/// The model built into radd, trained on the normal flights of fixtures/manifest.toml
+/// that are not held out (the command is in the file's provenance; a test re-trains it
+/// and checks it is identical).
 pub const BUILTIN_JSON: &str = include_str!("default_model.json");
 
 /// What the first key of a model file says.
