@@ -142,13 +142,15 @@ impl Cell {
     }
 }
 
-/// Default window length in rows. TO BE MEASURED: a placeholder until the evaluation
-/// (issue on eval) picks the value from held-back flights; every command takes it from here.
+/// Default window length in rows (5 s at the default 1 Hz). Chosen with `radd eval` on the
+/// fixture flights (README, "Choosing the window"): with 3 of 5 rows, every fault but the
+/// moderate wind alerts within 5 s and no normal flight alerts; thresholds 0.5–0.8 do as
+/// well, so 0.6 sits in the middle of the safe range rather than at its edge.
 pub const DEFAULT_WINDOW: usize = 5;
-/// Default share of anomalous rows in the window that raises an alert. TO BE MEASURED, as
-/// [`DEFAULT_WINDOW`].
+/// Default share of anomalous rows in the window that raises an alert (see [`DEFAULT_WINDOW`]).
 pub const DEFAULT_THRESHOLD: f64 = 0.6;
-/// Default hysteresis below the threshold before an alert clears. TO BE MEASURED.
+/// Default hysteresis: none. It only delays clearing, and no fixture flight's alert broke
+/// into pieces without it.
 pub const DEFAULT_HYSTERESIS: f64 = 0.0;
 
 /// The window every command starts with.
