@@ -19,6 +19,25 @@ fn rows_of(path: &Path) -> Vec<Row> {
         .collect()
 }
 
+/// This thread's CPU seconds (Linux, 10 ms ticks): the machine that runs the benchmarks
+/// is shared, so wall-clock figures overstate what one core costs.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
+    let tick = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (tick(11) + tick(12)) / 100.0
+}
+
 fn bench(c: &mut Criterion) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sitl");
     let mut rows = Vec::new();
@@ -32,6 +51,22 @@ fn bench(c: &mut Criterion) {
         rows.extend(rows_of(&dir.join(f)));
     }
     let cfg = EngineConfig::default();
+    let mut engine = Engine::new(&cfg).expect("engine");
+    let passes = 150;
+    // Rows reach the engine by value from the stream; copies are made before timing.
+    let copies: Vec<Vec<Row>> = (0..passes).map(|_| rows.clone()).collect();
+    let start = cpu_seconds();
+    for copy in copies {
+        for r in copy {
+            std::hint::black_box(engine.step(r));
+        }
+    }
+    let cpu = cpu_seconds() - start;
+    eprintln!(
+        "engine: {} rows in {cpu:.2} s of CPU: {:.0} rows/s per core",
+        passes * rows.len(),
+        (passes * rows.len()) as f64 / cpu
+    );
     let mut group = c.benchmark_group("engine");
     group.throughput(Throughput::Elements(rows.len() as u64));
     group.bench_function("rules+5 models+vote+window per row", |b| {
