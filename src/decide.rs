@@ -245,17 +245,13 @@ impl Window {
                 if !alert.phases.contains(&phase) {
                     alert.phases.push(phase);
                 }
-                for r in reasons {
-                    *alert.reasons.entry((*r).to_string()).or_default() += 1;
-                }
+                count_reasons(&mut alert.reasons, reasons);
                 None
             }
             None if share >= self.config.threshold && anomalous => {
                 let onset = self.slots.iter().find(|s| s.anomalous).map_or(t, |s| s.t);
                 let mut reasons_map = BTreeMap::new();
-                for r in reasons {
-                    *reasons_map.entry((*r).to_string()).or_default() += 1;
-                }
+                count_reasons(&mut reasons_map, reasons);
                 let alert = Alert {
                     start: t,
                     end: None,
@@ -274,6 +270,19 @@ impl Window {
     /// Ends the stream: an alert still open stays open (`end` = None) and is returned.
     pub fn finish(&mut self) -> Option<Alert> {
         self.open.take()
+    }
+}
+
+/// Counts reasons without allocating a key for one already counted: the TUI recomputes
+/// every alert of an hour-long log when its threshold slider moves.
+fn count_reasons(map: &mut BTreeMap<String, usize>, reasons: &[&str]) {
+    for r in reasons {
+        match map.get_mut(*r) {
+            Some(n) => *n += 1,
+            None => {
+                map.insert((*r).to_string(), 1);
+            }
+        }
     }
 }
 

@@ -42,11 +42,16 @@ pub struct Options {
     pub history: usize,
 }
 
-#[derive(Debug, Clone, Copy)]
+/// What the window needs of a row, kept apart from the row so that recomputing every
+/// alert when the slider moves reads a few bytes a row and allocates nothing per row.
+#[derive(Debug, Clone)]
 struct Flag {
     t: f64,
     phase: Phase,
     cell: Cell,
+    /// The row's reasons (rule ids, model names) as indices into `App::reason_names`;
+    /// empty, and unallocated, for rows that are not anomalous.
+    reasons: Box<[u32]>,
 }
 
 /// An alert with the rows it spans, as absolute row numbers (see [`App::seq_range`]).
@@ -103,6 +108,8 @@ pub struct App {
     hysteresis: f64,
     alerts: Vec<AlertSpan>,
     alerts_dirty: bool,
+    reason_names: Vec<Box<str>>,
+    reason_ids: std::collections::HashMap<Box<str>, u32>,
     anomalous: usize,
     link: LinkState,
     problems: u64,
@@ -150,6 +157,8 @@ impl App {
             hysteresis: opts.window.hysteresis,
             alerts: Vec::new(),
             alerts_dirty: false,
+            reason_names: Vec::new(),
+            reason_ids: std::collections::HashMap::new(),
             anomalous: 0,
             link: LinkState::Waiting,
             problems: 0,
@@ -200,10 +209,20 @@ impl App {
             self.rows.pop_front();
             self.dropped += 1;
         }
+        let reasons: Box<[u32]> = if j.decision.cell.anomalous() {
+            j.decision
+                .reasons()
+                .into_iter()
+                .map(|r| self.intern(r))
+                .collect()
+        } else {
+            Box::new([])
+        };
         let flag = Flag {
             t: j.row.t,
             phase: j.row.phase,
             cell: j.decision.cell,
+            reasons,
         };
         self.anomalous += flag.cell.anomalous() as usize;
         self.flags.push_back(flag);
@@ -235,28 +254,34 @@ impl App {
         }
     }
 
+    fn intern(&mut self, reason: &str) -> u32 {
+        if let Some(&id) = self.reason_ids.get(reason) {
+            return id;
+        }
+        let id = self.reason_names.len() as u32;
+        self.reason_names.push(reason.into());
+        self.reason_ids.insert(reason.into(), id);
+        id
+    }
+
     fn recompute_alerts(&mut self) {
         self.alerts_dirty = false;
-        // Reasons are only gathered for anomalous rows: the rest pass an empty slice, so
-        // a recomputation over a long quiet log allocates almost nothing.
-        let reasons: Vec<Vec<&str>> = self
-            .rows
+        // Every anomalous row's reasons, end to end, borrowed from the interned names:
+        // one allocation for the whole log.
+        let names: Vec<&str> = self.reason_names.iter().map(|n| &**n).collect();
+        let flat: Vec<&str> = self
+            .flags
             .iter()
-            .zip(&self.flags)
-            .map(|(j, f)| {
-                if f.cell.anomalous() {
-                    j.decision.reasons()
-                } else {
-                    Vec::new()
-                }
-            })
+            .flat_map(|f| f.reasons.iter().map(|&i| names[i as usize]))
             .collect();
+        let mut offset = 0;
         let alerts = alerts_over(
             self.window,
-            self.flags
-                .iter()
-                .zip(&reasons)
-                .map(|(f, r)| (f.t, f.phase, f.cell.anomalous(), r.as_slice())),
+            self.flags.iter().map(|f| {
+                let r = &flat[offset..offset + f.reasons.len()];
+                offset += f.reasons.len();
+                (f.t, f.phase, f.cell.anomalous(), r)
+            }),
         );
         let flags = &self.flags;
         let at = |t: f64| self.dropped + flags.partition_point(|f| f.t < t) as u64;
@@ -480,6 +505,7 @@ impl App {
     fn haystack_matches(j: &Judged, needle: &str) -> bool {
         let has = |s: &str| s.to_lowercase().contains(needle);
         has(j.row.phase.name())
+            || super::ui::fmt_t(j.row.t).contains(needle)
             || j.row.mode.as_deref().is_some_and(has)
             || has(j.decision.cell.name())
             || j.row.events.iter().any(|e| has(&e.text))
