@@ -376,3 +376,85 @@ fn the_slider_moves_and_alerts_follow() {
         "{t2}"
     );
 }
+
+#[test]
+fn live_view_bounded_history_reconnect_and_freeze() {
+    let rows = common::rows_of(&common::fixtures().join("sitl/normal_01.tlog"));
+    let mut app = App::new(Options {
+        mode: Mode::Live,
+        history: 50,
+        source: "tcp:127.0.0.1:5760".into(),
+        ..options(dark(), false)
+    });
+    app.push(radd::tui::Feed::Link(radd::tui::Link::Connected(
+        "127.0.0.1:5760".into(),
+    )));
+    let mut rows = rows.into_iter();
+    for r in rows.by_ref().take(120) {
+        app.push(radd::tui::Feed::Row(Box::new(decide(r, Cell::Normal))));
+    }
+    let t = text(&draw(&mut app, 80, 24));
+    insta::assert_snapshot!("live_80x24", t);
+    assert!(
+        t.contains("radd tail") && t.contains("● connected 127.0.0.1:5760"),
+        "{t}"
+    );
+    assert!(t.contains("70 older rows dropped"), "{t}");
+    assert!(t.contains("following"), "{t}");
+    assert!(t.contains("120 rows"), "header counts every row seen: {t}");
+    let newest = ui::fmt_t(app.row(app.end() - 1).unwrap().row.t);
+    let sel = t
+        .lines()
+        .find(|l| l.starts_with('▶'))
+        .expect("selected row");
+    assert!(
+        sel.contains(&newest),
+        "follows the newest row {newest}: {sel}"
+    );
+
+    app.push(radd::tui::Feed::Link(radd::tui::Link::Gap(
+        "connection reset by peer".into(),
+    )));
+    let t = text(&draw(&mut app, 80, 24));
+    assert!(
+        t.contains("◌ reconnecting: connection reset by peer"),
+        "{t}"
+    );
+
+    app.key(KeyEvent::new(KeyCode::Char('f'), KeyModifiers::NONE));
+    for r in rows.by_ref().take(5) {
+        app.push(radd::tui::Feed::Row(Box::new(decide(r, Cell::Normal))));
+    }
+    let t = text(&draw(&mut app, 80, 24));
+    assert!(t.contains("FROZEN +5 new"), "{t}");
+    assert!(
+        t.contains("● connected"),
+        "a row after the gap means the link is back: {t}"
+    );
+    let sel = t
+        .lines()
+        .find(|l| l.starts_with('▶'))
+        .expect("selected row");
+    assert!(sel.contains(&newest), "frozen on the row it showed: {sel}");
+}
+
+#[test]
+fn mouse_wheel_scrolls_and_click_selects() {
+    use ratatui::crossterm::event::{MouseButton, MouseEvent, MouseEventKind};
+    let mut app = app_with(crash_flight(), dark(), false);
+    let m = |kind, column, row| MouseEvent {
+        kind,
+        column,
+        row,
+        modifiers: KeyModifiers::NONE,
+    };
+    draw(&mut app, 80, 24);
+    app.mouse(m(MouseEventKind::ScrollDown, 10, 6));
+    assert_eq!(app.selected(), 3);
+    let buf = draw(&mut app, 80, 24);
+    // Table rows start below the header (2 lines) and the column titles (1 line).
+    let clicked_line = line(&buf, 3 + 2);
+    app.mouse(m(MouseEventKind::Down(MouseButton::Left), 10, 3 + 2));
+    let t = ui::fmt_t(app.selected_row().unwrap().row.t);
+    assert!(clicked_line.contains(&t), "{clicked_line} vs {t}");
+}

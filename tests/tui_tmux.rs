@@ -381,3 +381,65 @@ fn tail_a_pymavlink_server_while_the_flight_plays() {
     let _ = server.kill();
     let _ = server.wait();
 }
+
+#[test]
+fn a_panic_restores_the_terminal_and_shows_its_message() {
+    if !have_tmux() {
+        eprintln!("SKIPPED: tmux is not installed");
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let s = Session::start(
+        "panic",
+        &format!(
+            "env RADD_TUI_PANIC_AFTER_FIRST_FRAME=1 {}",
+            shell(&format!("view {}", fixture.display()))
+        ),
+    );
+    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    assert!(
+        screen.contains("panicking after the first frame"),
+        "{screen}"
+    );
+    assert!(
+        screen.contains("tty-icanon"),
+        "canonical mode is back:\n{screen}"
+    );
+    assert_eq!(s.display("#{alternate_on}"), "0", "alternate screen left");
+}
+
+#[test]
+fn no_color_draws_without_colour_sequences() {
+    if !have_tmux() {
+        eprintln!("SKIPPED: tmux is not installed");
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/motor_failure_crash_01.tlog");
+    let s = Session::start(
+        "nocolor",
+        &format!(
+            "env NO_COLOR=1 {}",
+            shell(&format!("view {}", fixture.display()))
+        ),
+    );
+    s.wait_for("the log to load", |s| s.contains("end of log"));
+    let out = Command::new("tmux")
+        .args(["capture-pane", "-p", "-e", "-t", &s.name])
+        .output()
+        .expect("capture-pane");
+    let styled = String::from_utf8_lossy(&out.stdout);
+    // SGR colour parameters: 30-37/90-97 fg, 40-47/100-107 bg, 38;…/48;… extended.
+    let colour = styled.split("\x1b[").skip(1).any(|seq| {
+        let params = seq.split('m').next().unwrap_or("");
+        params.split(';').any(|p| {
+            matches!(
+                p.parse::<u32>(),
+                Ok(30..=38 | 40..=48 | 90..=97 | 100..=107)
+            )
+        })
+    });
+    assert!(!colour, "colour sequences with NO_COLOR set:\n{styled:?}");
+    assert!(styled.contains("? unjudged"), "outcome symbols remain");
+    s.keys(&["q"]);
+    s.wait_for("radd to exit", |s| s.contains("radd-exit=0"));
+}

@@ -322,9 +322,10 @@ impl App {
 
     /// One past the last row the view shows (frozen views stop early).
     pub fn view_end(&self) -> u64 {
+        // A frozen view whose rows have all been dropped shows what is left.
         self.frozen_end
             .unwrap_or_else(|| self.end())
-            .min(self.end())
+            .clamp(self.dropped, self.end())
     }
 
     /// Row numbers kept: `dropped .. end`.
@@ -422,7 +423,7 @@ impl App {
 
     fn clamp(&mut self) {
         let end = self.view_end();
-        if end == self.dropped {
+        if end <= self.dropped {
             self.selected = self.dropped;
             return;
         }
@@ -785,6 +786,24 @@ mod tests {
         assert_eq!(a.selected(), 19, "unfreezing follows again");
         a.push_row(judged(20.0, Cell::Normal));
         assert_eq!(a.selected(), 20);
+    }
+
+    #[test]
+    fn a_frozen_view_survives_its_rows_being_dropped() {
+        let mut a = app(Mode::Live, 10);
+        for i in 0..10 {
+            a.push_row(judged(i as f64, Cell::Normal));
+        }
+        a.key(key('f'));
+        for i in 10..35 {
+            a.push_row(judged(i as f64, Cell::Normal));
+        }
+        assert_eq!(a.dropped(), 25);
+        assert!(a.selected() >= a.dropped() && a.selected() < a.end());
+        a.key(key('k'));
+        a.key(key('G'));
+        a.scroll_to_selection(5);
+        assert!(a.selected_row().is_some());
     }
 
     #[test]

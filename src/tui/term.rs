@@ -59,7 +59,12 @@ fn enter() -> io::Result<(Guard, Terminal<CrosstermBackend<Stdout>>)> {
     Ok((guard, terminal))
 }
 
+/// Set in the environment, makes the loop panic after its first frame: the end-to-end
+/// test that the terminal is restored on panic uses it (tests/tui_tmux.rs).
+const PANIC_SEAM: &str = "RADD_TUI_PANIC_AFTER_FIRST_FRAME";
+
 pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
+    let panic_seam = std::env::var_os(PANIC_SEAM).is_some();
     let (_guard, mut terminal) = enter()?;
     let mut dirty = true;
     let mut feed_open = true;
@@ -92,6 +97,9 @@ pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
         if dirty {
             terminal.draw(|f| ui::draw(f, &mut app))?;
             dirty = false;
+            if panic_seam {
+                panic!("{PANIC_SEAM} is set: panicking after the first frame");
+            }
         }
         if app.should_quit() || crate::stop_requested() {
             break;
