@@ -70,6 +70,8 @@ pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
     let mut feed_open = true;
     let mut ended = false;
     loop {
+        // Rows still waiting after this frame's budget: look at keys without sleeping.
+        let mut backlog = false;
         if feed_open {
             let t0 = Instant::now();
             loop {
@@ -79,6 +81,7 @@ pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
                         app.push(f);
                         dirty = true;
                         if t0.elapsed() > DRAIN_BUDGET {
+                            backlog = true;
                             break;
                         }
                     }
@@ -104,7 +107,7 @@ pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
         if app.should_quit() || crate::stop_requested() {
             break;
         }
-        if event::poll(TICK)? {
+        if event::poll(if backlog { Duration::ZERO } else { TICK })? {
             // Take every pending input before drawing again: a held key or a wheel burst
             // costs one frame, not one per event.
             loop {
