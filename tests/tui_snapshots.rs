@@ -458,3 +458,54 @@ fn mouse_wheel_scrolls_and_click_selects() {
     let t = ui::fmt_t(app.selected_row().unwrap().row.t);
     assert!(clicked_line.contains(&t), "{clicked_line} vs {t}");
 }
+
+#[test]
+fn a_long_source_path_gives_way_to_the_link_state() {
+    let rows = crash_flight();
+    let mut app = App::new(Options {
+        source: format!(
+            "/{}/motor_failure_crash_01.tlog",
+            "very/long/path".repeat(8)
+        ),
+        ..options(dark(), false)
+    });
+    app.extend(rows);
+    app.push(radd::tui::Feed::End("done".into()));
+    let t = text(&draw(&mut app, 80, 24));
+    let first = t.lines().next().unwrap();
+    assert!(
+        first.contains("■ end of log") && first.contains("113 rows"),
+        "{first}"
+    );
+    assert!(
+        first.contains("…") && first.contains("crash_01.tlog"),
+        "{first}"
+    );
+}
+
+#[test]
+fn a_theme_file_is_loaded_by_path_and_cycled_with_t() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mine.toml");
+    let text = theme::BUILTIN[0]
+        .1
+        .replace("name = \"dark\"", "name = \"mine\"")
+        .replace("both = \"203\"", "both = \"#123456\"");
+    std::fs::write(&path, text).unwrap();
+    let mine = Theme::load(path.to_str().unwrap()).unwrap();
+    assert_eq!(mine.name, "mine");
+    assert_eq!(mine.outcome_color(Cell::Both), Color::Rgb(0x12, 0x34, 0x56));
+    let mut app = app_with(crash_flight(), mine, false);
+    assert_eq!(app.theme().name, "mine");
+    let mut names = vec![app.theme().name.clone()];
+    for _ in 0..theme::BUILTIN.len() {
+        app.key(KeyEvent::new(KeyCode::Char('t'), KeyModifiers::NONE));
+        names.push(app.theme().name.clone());
+    }
+    assert_eq!(
+        names,
+        ["mine", "dark", "light", "high-contrast", "colorblind"]
+    );
+    let err = Theme::load(dir.path().join("missing.toml").to_str().unwrap()).unwrap_err();
+    assert!(err.contains("missing.toml"), "{err}");
+}

@@ -56,10 +56,25 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
         w,
         hs.add_modifier(Modifier::BOLD),
     );
-    x = put(buf, x, area.y, app.source(), right.saturating_sub(x), hs);
+    // The link state and the row count matter more than a long path: the source gives
+    // way first, keeping its end (the file name, the port).
+    let rows_text = format!(" │ {} rows", app.len() as u64 + app.dropped());
+    let room = (right.saturating_sub(x) as usize)
+        .saturating_sub(3 + link.chars().count() + rows_text.chars().count());
+    let source = app.source();
+    let n = source.chars().count();
+    let shown: String = if n <= room {
+        source.to_string()
+    } else if room >= 2 {
+        let keep: String = source.chars().skip(n - (room - 1)).collect();
+        format!("…{keep}")
+    } else {
+        String::new()
+    };
+    x = put(buf, x, area.y, &shown, right.saturating_sub(x), hs);
     x = put(buf, x, area.y, " │ ", right.saturating_sub(x), hs);
     x = put(buf, x, area.y, &link, right.saturating_sub(x), link_style);
-    let mut tail = format!(" │ {} rows", app.len() as u64 + app.dropped());
+    let mut tail = rows_text;
     if app.gaps() > 0 {
         tail.push_str(&format!(" │ {} gaps", app.gaps()));
     }
