@@ -127,7 +127,7 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
                 hs.add_modifier(Modifier::BOLD),
             ),
             _ if n == 0 => ("no alert".to_string(), hs),
-            _ => (format!("{n} alerts"), hs),
+            _ => (format!("{n} alert{}", if n == 1 { "" } else { "s" }), hs),
         },
     };
     x = put(buf, x, y, &alert_text, right.saturating_sub(x), alert_style);

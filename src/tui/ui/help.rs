@@ -65,7 +65,7 @@ const HELP: &[(&str, &str)] = &[
     ("a / A", "next / previous alert"),
     (
         "/ then n / N",
-        "search (phase, mode, rule, model, STATUSTEXT)",
+        "search time, phase, mode, rules, models, text",
     ),
     ("] + / [ -", "raise / lower the window threshold"),
     ("> / <", "longer / shorter window"),
