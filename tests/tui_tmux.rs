@@ -73,6 +73,13 @@ impl Session {
         String::from_utf8_lossy(&out.stdout).trim().to_string()
     }
 
+    /// Waits until radd has exited and the shell has reported the terminal mode after it.
+    fn wait_exit(&self) -> String {
+        self.wait_for("radd to exit", |s| {
+            s.contains("radd-exit=") && s.contains("tty-")
+        })
+    }
+
     /// Waits until the screen satisfies `pred`; returns the screen.
     fn wait_for(&self, what: &str, pred: impl Fn(&str) -> bool) -> String {
         let t0 = Instant::now();
@@ -135,16 +142,27 @@ fn view_a_fault_flight_keys_and_clean_exit() {
 
     // G: the last row of the flight is selected.
     s.keys(&["G"]);
-    let screen = s.capture();
-    assert!(
-        selected_line(&screen).contains(&last),
-        "G selects {last}:\n{screen}"
-    );
+    s.wait_for(&format!("G to select the last row, {last}"), |scr| {
+        scr.lines()
+            .find(|l| l.starts_with('▶'))
+            .is_some_and(|l| l.contains(&last))
+    });
 
     // e: the next anomalous row (backwards from the end: E; forwards from the top: e).
-    s.keys(&["g", "e"]);
-    let screen = s.capture();
+    let first = fmt_t(rows[0].t);
+    s.keys(&["g"]);
+    s.wait_for("g to select the first row", |scr| {
+        scr.lines()
+            .find(|l| l.starts_with('▶'))
+            .is_some_and(|l| l.contains(&first))
+    });
+    s.keys(&["e"]);
     if engine_judges_rows() {
+        let screen = s.wait_for("e to select an anomalous row", |scr| {
+            scr.lines().find(|l| l.starts_with('▶')).is_some_and(|l| {
+                l.contains("R rule") || l.contains("! both") || l.contains("E ensemble")
+            })
+        });
         let sel = selected_line(&screen);
         assert!(
             sel.contains("R rule") || sel.contains("! both") || sel.contains("E ensemble"),
@@ -157,9 +175,12 @@ fn view_a_fault_flight_keys_and_clean_exit() {
             );
         }
     } else {
+        let screen = s.wait_for("e to say there is no anomalous row", |scr| {
+            scr.contains("no anomalous row")
+        });
         assert!(
-            screen.contains("no anomalous row"),
-            "without the engine no row is anomalous, and e says so:\n{screen}"
+            selected_line(&screen).contains(&first),
+            "e stays put when no row is anomalous:\n{screen}"
         );
     }
 
@@ -176,22 +197,21 @@ fn view_a_fault_flight_keys_and_clean_exit() {
     };
     let k0 = knob(&before).expect("slider knob");
     s.keys(&["]"]);
-    let after = s.capture();
-    assert!(after.contains(" 0.65 "), "threshold raised:\n{after}");
+    let after = s.wait_for("the threshold to rise to 0.65", |scr| {
+        scr.contains(" 0.65 ")
+    });
     let k1 = knob(&after).expect("slider knob");
     assert!(k1 > k0, "knob moved right: {k0} -> {k1}");
 
     // ?: the help overlay.
     s.keys(&["?"]);
-    let screen = s.capture();
-    assert!(
-        screen.contains("radd keys") && screen.contains("next / previous alert"),
-        "{screen}"
-    );
+    s.wait_for("the help overlay", |scr| {
+        scr.contains("radd keys") && scr.contains("next / previous alert")
+    });
 
     // q: clean exit, terminal restored.
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
     assert!(
         screen.contains("tty-icanon"),
@@ -211,7 +231,7 @@ fn ctrl_c_restores_the_terminal() {
     let s = Session::start("ctrlc", &shell(&format!("view {}", fixture.display())));
     s.wait_for("the log to load", |s| s.contains("end of log"));
     s.keys(&["C-c"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
     assert!(screen.contains("tty-icanon"), "{screen}");
     assert_eq!(s.display("#{alternate_on}"), "0");
@@ -229,7 +249,7 @@ fn demo_opens_the_bundled_flight_from_any_directory() {
     let screen = s.wait_for("the demo to load", |s| s.contains("end of log"));
     assert!(screen.contains("motor_failure_crash_01"), "{screen}");
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
 }
 
@@ -276,7 +296,7 @@ fn tail_follows_a_log_while_it_is_written() {
         "the live view follows the newest row:\n{later}"
     );
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
 }
 
@@ -376,7 +396,7 @@ fn tail_a_pymavlink_server_while_the_flight_plays() {
     });
     assert!(selected_line(&later).contains(':'), "{later}");
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
     let _ = server.kill();
     let _ = server.wait();
@@ -392,11 +412,11 @@ fn a_panic_restores_the_terminal_and_shows_its_message() {
     let s = Session::start(
         "panic",
         &format!(
-            "env RADD_TUI_PANIC_AFTER_FIRST_FRAME=1 {}",
+            "env RUST_BACKTRACE=0 RADD_TUI_PANIC_AFTER_FIRST_FRAME=1 {}",
             shell(&format!("view {}", fixture.display()))
         ),
     );
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(
         screen.contains("panicking after the first frame"),
         "{screen}"
@@ -441,5 +461,53 @@ fn no_color_draws_without_colour_sequences() {
     assert!(!colour, "colour sequences with NO_COLOR set:\n{styled:?}");
     assert!(styled.contains("? unjudged"), "outcome symbols remain");
     s.keys(&["q"]);
-    s.wait_for("radd to exit", |s| s.contains("radd-exit=0"));
+    assert!(s.wait_exit().contains("radd-exit=0"));
+}
+
+#[test]
+fn sigint_from_outside_restores_the_terminal() {
+    if !have_tmux() {
+        eprintln!("SKIPPED: tmux is not installed");
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let s = Session::start("sigint", &shell(&format!("view {}", fixture.display())));
+    s.wait_for("the log to load", |s| s.contains("end of log"));
+    // The pane runs sh, whose child is radd.
+    let sh = s.display("#{pane_pid}");
+    let out = Command::new("pgrep")
+        .args(["-P", &sh])
+        .output()
+        .expect("pgrep");
+    let pid = String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .next()
+        .expect("radd's pid")
+        .to_string();
+    let st = Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .expect("kill");
+    assert!(st.success());
+    let screen = s.wait_exit();
+    assert!(screen.contains("radd-exit=0"), "{screen}");
+    assert!(screen.contains("tty-icanon"), "{screen}");
+    assert_eq!(s.display("#{alternate_on}"), "0");
+}
+
+#[test]
+fn the_viewer_refuses_a_stdout_that_is_not_a_terminal() {
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let out = Command::new(env!("CARGO_BIN_EXE_radd"))
+        .arg("view")
+        .arg(&fixture)
+        .output()
+        .expect("radd runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty(), "nothing on stdout");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("not one") && err.contains("radd rows"),
+        "{err}"
+    );
 }
