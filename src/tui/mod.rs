@@ -37,6 +37,9 @@ pub enum Link {
     Problem(String),
 }
 
+/// Rows (and link events) that may wait between the reader and the screen.
+pub const FEED_CAPACITY: usize = 10_000;
+
 /// Reads `stream` on its own thread, judges every row with `judge`, and sends rows and link
 /// events down the returned channel. The thread ends at the end of the stream, on Ctrl-C
 /// ([`crate::stop_requested`]) or when the receiver is dropped.
@@ -44,7 +47,10 @@ pub fn judge_source(
     mut stream: RowStream,
     mut judge: impl FnMut(Row) -> Judged + Send + 'static,
 ) -> Receiver<Feed> {
-    let (tx, rx) = mpsc::channel();
+    // Bounded, so a screen that cannot keep up (a stalled SSH session) holds the reader
+    // back instead of letting rows pile up in memory; the link's own buffers then take the
+    // strain, and the screen still never waits for the link.
+    let (tx, rx) = mpsc::sync_channel(FEED_CAPACITY);
     let spawned = thread::Builder::new()
         .name("radd-reader".into())
         .spawn(move || {
@@ -73,7 +79,7 @@ pub fn judge_source(
         });
     if let Err(e) = spawned {
         // Without a thread there is nothing to read; the screen shows why.
-        let (tx2, rx2) = mpsc::channel();
+        let (tx2, rx2) = mpsc::sync_channel(1);
         let _ = tx2.send(Feed::End(format!("cannot start the reader thread: {e}")));
         return rx2;
     }
