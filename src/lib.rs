@@ -4,10 +4,15 @@
 //! into fixed-rate rows, [`phase`] tags each row with its mission phase.
 
 pub mod decide;
+pub mod engine;
+pub mod ensemble;
+pub mod eval;
 pub mod ingest;
 pub mod output;
 pub mod phase;
 pub mod pipeline;
+pub mod replay;
+pub mod rules;
 pub mod telemetry;
 pub mod text;
 pub mod tui;

@@ -27,6 +27,76 @@ enum Command {
     Tail(ViewArgs),
     /// Open a bundled fault flight (motor failure and crash) with the bundled rules and model.
     Demo(DemoArgs),
+    /// Judge every row of a log or a live link and report alerts (exit 1 when one was raised).
+    Check(CheckArgs),
+    /// Measure radd on labelled flights: per-row recall, precision, F1, false alarms,
+    /// time to alert, and the ablation (rules only, ensemble only, each model alone).
+    Eval(EvalArgs),
+    /// Serve a recorded flight (.tlog) as a live MAVLink stream, e.g. for `radd tail`.
+    Replay(ReplayArgs),
+    /// Work with rules files.
+    #[command(subcommand)]
+    Rules(RulesCommand),
+    /// Mine range rules from normal flights with Apriori.
+    Mine(MineArgs),
+    /// Train the five-model ensemble on logs of normal flights and save it.
+    Train(TrainArgs),
+}
+
+#[derive(Subcommand)]
+enum RulesCommand {
+    /// Validate rules files; errors name the file, line and column.
+    Lint {
+        #[arg(required = true)]
+        files: Vec<std::path::PathBuf>,
+    },
+}
+
+#[derive(clap::Args)]
+struct MineArgs {
+    /// Logs of normal flights (.tlog, CSV).
+    #[arg(required = true)]
+    logs: Vec<String>,
+    /// Where to write the rules (TOML).
+    #[arg(short, long)]
+    output: std::path::PathBuf,
+    /// Smallest share of all rows a {phase, field bin} itemset needs to be frequent.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().min_support)]
+    min_support: f64,
+    /// Smallest share of a phase's rows a rule must hold on.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().min_confidence)]
+    min_confidence: f64,
+    /// Widen each bound by this fraction of the mined range (plus a per-unit floor).
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().margin)]
+    margin: f64,
+    /// Also widen each bound by this multiple of how far the most extreme flight reaches
+    /// past the next one (an estimate of how far an unseen flight may go).
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().jackknife)]
+    jackknife: f64,
+    /// Mine a phase only when at least this many flights have rows in it.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().min_flights)]
+    min_flights: usize,
+    /// Quantile bins per field and phase.
+    #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().bins)]
+    bins: usize,
+    /// Comma-separated fields to mine (default: the mission-independent set).
+    #[arg(long, value_delimiter = ',')]
+    fields: Option<Vec<String>>,
+}
+
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// The telemetry log to serve.
+    log: std::path::PathBuf,
+    /// Where to serve it: tcpin:ADDR:PORT (clients connect), udpout:HOST:PORT, …
+    #[arg(long, default_value = "tcpin:127.0.0.1:5760")]
+    serve: String,
+    /// Playback speed: 1 is the flight's own pace.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Start again from the beginning when the log ends (until Ctrl-C).
+    #[arg(long = "loop")]
+    looped: bool,
 }
 
 #[derive(clap::Args)]
@@ -43,6 +113,26 @@ struct SourceArgs {
     /// Do not ask a live vehicle for message streams.
     #[arg(long)]
     no_request: bool,
+    /// End a live link after it has been down this many seconds (`forever`: never).
+    #[arg(long, value_name = "SECONDS", default_value = "10", value_parser = parse_reconnect_for)]
+    reconnect_for: ReconnectFor,
+}
+
+#[derive(Clone, Copy)]
+struct ReconnectFor(Option<std::time::Duration>);
+
+fn parse_reconnect_for(s: &str) -> Result<ReconnectFor, String> {
+    if s == "forever" {
+        return Ok(ReconnectFor(None));
+    }
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds (or `forever`)"))?;
+    if v.is_finite() && (0.0..=1e6).contains(&v) {
+        Ok(ReconnectFor(Some(std::time::Duration::from_secs_f64(v))))
+    } else {
+        Err("give 0 to 1000000 seconds, or `forever`".into())
+    }
 }
 
 #[derive(clap::Args)]
@@ -52,6 +142,78 @@ struct RowsArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     format: Format,
+}
+
+/// What radd judges with, and the alert window.
+#[derive(clap::Args)]
+struct JudgeArgs {
+    /// Rules file(s) (TOML); default: the built-in copter and domain rules.
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    rules: Vec<std::path::PathBuf>,
+    /// Trained ensemble model (JSON); default: the built-in model.
+    #[arg(long, value_name = "FILE")]
+    model: Option<std::path::PathBuf>,
+    /// Window length in rows.
+    #[arg(long, default_value_t = radd::decide::DEFAULT_WINDOW)]
+    window: usize,
+    /// Share of anomalous rows in the window that raises an alert.
+    #[arg(long, default_value_t = radd::decide::DEFAULT_THRESHOLD)]
+    threshold: f64,
+    /// An alert clears when the share drops below threshold minus this.
+    #[arg(long, default_value_t = radd::decide::DEFAULT_HYSTERESIS)]
+    hysteresis: f64,
+}
+
+impl JudgeArgs {
+    fn engine_config(&self) -> anyhow::Result<radd::engine::EngineConfig> {
+        let window = radd::decide::WindowConfig::new(self.window, self.threshold, self.hysteresis)
+            .map_err(anyhow::Error::msg)?;
+        Ok(radd::engine::EngineConfig {
+            rules: self.rules.clone(),
+            model: self.model.clone(),
+            window,
+        })
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum CheckFormat {
+    Table,
+    Jsonl,
+    Csv,
+}
+
+#[derive(clap::Args)]
+struct CheckArgs {
+    #[command(flatten)]
+    src: SourceArgs,
+    #[command(flatten)]
+    judge: JudgeArgs,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = CheckFormat::Table)]
+    format: CheckFormat,
+    /// Print only alerts, not every row.
+    #[arg(long)]
+    alerts_only: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum EvalFormat {
+    Table,
+    Json,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    /// A TOML manifest of flights, each normal or with fault windows (see fixtures/manifest.toml).
+    manifest: std::path::PathBuf,
+    #[command(flatten)]
+    judge: JudgeArgs,
+    /// Rows per second.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_rate)]
+    rate: f64,
+    #[arg(long, value_enum, default_value_t = EvalFormat::Table)]
+    format: EvalFormat,
 }
 
 #[derive(clap::Args)]
@@ -94,6 +256,45 @@ struct DemoArgs {
     tui: TuiArgs,
 }
 
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// Logs of normal flights. Every --holdout-th of them sets the thresholds.
+    #[arg(required = true)]
+    logs: Vec<std::path::PathBuf>,
+    /// Where to write the model (JSON).
+    #[arg(short, long)]
+    output: std::path::PathBuf,
+    /// `paper`, `extended`, or a comma-separated list of feature names.
+    #[arg(long, default_value = "extended")]
+    features: String,
+    /// Do not standardise the features.
+    #[arg(long)]
+    raw: bool,
+    /// Also train on INITIALISATION rows (on the ground, disarmed).
+    #[arg(long)]
+    include_initialisation: bool,
+    /// Hold back every n-th log to set the thresholds (0: from the training rows).
+    #[arg(long, default_value_t = 3)]
+    holdout: usize,
+    /// Quantile of the held-back scores that becomes each threshold.
+    #[arg(long, default_value_t = 0.99)]
+    quantile: f64,
+    /// Votes needed for an anomaly.
+    #[arg(long, default_value_t = 3.0)]
+    quorum: f64,
+    /// Vote weights of k-means, DBSCAN, OPTICS, LOF, OCSVM, comma-separated.
+    #[arg(long, value_delimiter = ',', num_args = 5)]
+    weights: Option<Vec<f64>>,
+    /// Clusters for k-means (default: the elbow).
+    #[arg(long)]
+    k: Option<usize>,
+    /// DBSCAN radius (default: the knee of the k-distances).
+    #[arg(long)]
+    eps: Option<f64>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
 fn parse_rate(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
     if v.is_finite() && v > 0.0 && v <= 1000.0 {
@@ -105,6 +306,7 @@ fn parse_rate(s: &str) -> Result<f64, String> {
 
 /// Exit codes: 0 fine, 1 an alert was raised (check), 2 an error.
 const EXIT_ERROR: u8 = 2;
+const EXIT_ALERT: u8 = 1;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -116,6 +318,12 @@ fn main() -> ExitCode {
         Command::View(args) => cmd_view(args, radd::tui::Mode::Review),
         Command::Tail(args) => cmd_view(args, radd::tui::Mode::Live),
         Command::Demo(args) => cmd_demo(args),
+        Command::Replay(args) => cmd_replay(args),
+        Command::Check(args) => cmd_check(args),
+        Command::Eval(args) => cmd_eval(args),
+        Command::Rules(RulesCommand::Lint { files }) => cmd_rules_lint(&files),
+        Command::Mine(args) => cmd_mine(args),
+        Command::Train(args) => cmd_train(args),
     };
     match result {
         Ok(code) => code,
@@ -132,9 +340,14 @@ fn main() -> ExitCode {
 }
 
 fn open_stream(src: &SourceArgs) -> anyhow::Result<RowStream> {
+    let link = ingest::live::LinkOptions {
+        give_up_after: src.reconnect_for.0,
+        ..Default::default()
+    };
     let opts = OpenOptions {
         follow: src.follow,
         no_request: src.no_request,
+        link,
     };
     let source = ingest::open(&src.source, &opts)?;
     Ok(RowStream::new(
@@ -164,6 +377,128 @@ fn summary(stream: &RowStream) {
         s.undecodable,
         s.skipped_bytes
     );
+}
+
+fn cmd_check(args: CheckArgs) -> anyhow::Result<ExitCode> {
+    let cfg = args.judge.engine_config()?;
+    let mut engine = radd::engine::Engine::new(&cfg)?;
+    let mut stream = open_stream(&args.src)?;
+    let live = args.src.follow || ingest::live::is_address(&args.src.source);
+    let mut out = BufWriter::new(io::stdout().lock());
+    let mut raised = false;
+    let csv_rows = args.format == CheckFormat::Csv && !args.alerts_only;
+    if csv_rows {
+        write_csv_line(&mut out, &output::judged_csv_header())?;
+    } else if args.format == CheckFormat::Csv {
+        write_csv_line(
+            &mut out,
+            &[
+                "state", "start", "end", "onset", "phases", "reasons", "rows",
+            ]
+            .map(String::from),
+        )?;
+    }
+    let emit_alert = |out: &mut BufWriter<io::StdoutLock>,
+                      alert: &radd::decide::Alert,
+                      state: &str|
+     -> io::Result<()> {
+        match args.format {
+            CheckFormat::Jsonl => output::write_jsonl(out, &output::alert_json(alert, state)),
+            CheckFormat::Table => writeln!(out, "{}", output::alert_line(alert, state)),
+            CheckFormat::Csv if args.alerts_only => {
+                write_csv_line(out, &output::alert_csv_record(alert, state))
+            }
+            CheckFormat::Csv => {
+                eprintln!("radd: {}", output::alert_line(alert, state));
+                Ok(())
+            }
+        }
+    };
+    for item in stream.by_ref() {
+        if radd::stop_requested() {
+            break;
+        }
+        let Item::Row(row) = item else {
+            report(&item);
+            continue;
+        };
+        let (judged, change) = engine.step(*row);
+        if !args.alerts_only {
+            match args.format {
+                CheckFormat::Jsonl => output::write_jsonl(&mut out, &output::judged_json(&judged))?,
+                CheckFormat::Table => writeln!(out, "{}", output::judged_line(&judged))?,
+                CheckFormat::Csv => write_csv_line(&mut out, &output::judged_csv_record(&judged))?,
+            }
+        }
+        match change {
+            Some(radd::decide::Change::Raised(a)) => {
+                raised = true;
+                emit_alert(&mut out, &a, "raised")?;
+            }
+            Some(radd::decide::Change::Cleared(a)) => emit_alert(&mut out, &a, "cleared")?,
+            None => {}
+        }
+        if live {
+            out.flush()?;
+        }
+    }
+    if let Some(open) = engine.finish() {
+        emit_alert(&mut out, &open, "open")?;
+    }
+    out.flush()?;
+    summary(&stream);
+    if stream.rows() == 0 {
+        return Ok(ExitCode::from(EXIT_ERROR));
+    }
+    Ok(if raised {
+        ExitCode::from(EXIT_ALERT)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn write_csv_line(out: &mut impl Write, fields: &[String]) -> io::Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(256));
+    w.write_record(fields)?;
+    out.write_all(&w.into_inner().map_err(|e| e.into_error())?)
+}
+
+fn cmd_eval(args: EvalArgs) -> anyhow::Result<ExitCode> {
+    let cfg = args.judge.engine_config()?;
+    let (manifest, base) = radd::eval::load_manifest(&args.manifest)?;
+    let models: Vec<String> = radd::ensemble::model::MODELS
+        .iter()
+        .map(|m| m.to_string())
+        .collect();
+    let report = radd::eval::evaluate(
+        &manifest,
+        &base,
+        cfg.window,
+        1.0 / args.rate,
+        &models,
+        |path| radd::engine::judge_file(path, &cfg, args.rate, |p| eprintln!("radd: {p}")),
+    )?;
+    let mut out = io::stdout().lock();
+    match args.format {
+        EvalFormat::Table => write!(out, "{}", radd::eval::render_table(&report))?,
+        EvalFormat::Json => writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
+    let opts = radd::replay::ReplayOptions {
+        speed: args.speed,
+        looped: args.looped,
+    };
+    let stats = radd::replay::serve(&args.log, &args.serve, opts, |note| {
+        eprintln!("radd: {note}")
+    })?;
+    eprintln!(
+        "radd: sent {} frames in {} pass(es); {} fell due with no client connected",
+        stats.sent, stats.passes, stats.dropped
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
@@ -204,30 +539,16 @@ fn cmd_rows(args: RowsArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Turns rows into judged rows for the screen.
-// ENGINE: until `radd::engine` lands, every row is recorded as not judged. Swap in
-// `let mut engine = radd::engine::Engine::new(&EngineConfig { rules, model, window,
-// rate_hz })?; move |row| engine.judge(row)` here (and drop the refusal below).
+/// Turns rows into judged rows for the screen: the same engine `radd check` runs.
 fn judge_fn(
     args: &TuiArgs,
 ) -> anyhow::Result<impl FnMut(radd::telemetry::Row) -> radd::decide::Judged + Send + 'static> {
-    if !args.rules.is_empty() || args.model.is_some() {
-        anyhow::bail!(
-            "--rules and --model need the rules engine and the ensemble, which this build does not have yet"
-        );
-    }
-    Ok(|row| radd::decide::Judged {
-        row,
-        decision: radd::decide::Decision {
-            cell: radd::decide::Cell::NotJudged,
-            violations: Vec::new(),
-            rules_checked: 0,
-            rules_not_checked: 0,
-            votes: Vec::new(),
-            ensemble_anomalous: false,
-            not_scored: Some("no model loaded".into()),
-        },
-    })
+    let mut judge = radd::engine::Judge::new(&radd::engine::EngineConfig {
+        rules: args.rules.clone(),
+        model: args.model.clone(),
+        window: radd::decide::default_window(),
+    })?;
+    Ok(move |row| judge.judge(row))
 }
 
 fn tui_options(
@@ -278,12 +599,145 @@ fn cmd_view(mut args: ViewArgs, mode: radd::tui::Mode) -> anyhow::Result<ExitCod
 }
 
 fn cmd_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
-    // ENGINE: the demo should judge with the bundled rules and model once they exist.
     let judge = judge_fn(&args.tui)?;
     let source = radd::tui::demo_source();
     let stream = RowStream::new(source, AssemblerConfig { rate_hz: args.rate });
     let options = tui_options(radd::tui::Mode::Review, stream.describe(), &args.tui)?;
     let feed = radd::tui::judge_source(stream, judge);
     radd::tui::run(options, feed)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_rules_lint(files: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
+    let mut bad = false;
+    for f in files {
+        match radd::rules::file::parse_file(f) {
+            Ok(rules) => eprintln!("{}: {} rules, ok", f.display(), rules.len()),
+            Err(e) => {
+                bad = true;
+                eprintln!("{e}");
+            }
+        }
+    }
+    if !bad && files.len() > 1 {
+        // Ids must also be unique across the files checked together.
+        if let Err(e) = radd::rules::RuleSet::load(files) {
+            bad = true;
+            eprintln!("{e}");
+        }
+    }
+    Ok(if bad {
+        ExitCode::from(EXIT_ERROR)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn cmd_mine(args: MineArgs) -> anyhow::Result<ExitCode> {
+    use radd::rules::mine;
+    let mut config = mine::MineConfig {
+        bins: args.bins,
+        min_support: args.min_support,
+        min_confidence: args.min_confidence,
+        margin: args.margin,
+        jackknife: args.jackknife,
+        min_flights: args.min_flights,
+        ..Default::default()
+    };
+    if let Some(names) = &args.fields {
+        config.fields = names
+            .iter()
+            .map(|n| {
+                radd::telemetry::Field::from_name(n)
+                    .ok_or_else(|| anyhow::anyhow!("--fields: unknown field `{n}`"))
+            })
+            .collect::<anyhow::Result<_>>()?;
+    }
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&config.min_confidence),
+        "--min-confidence must be within 0..1"
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&config.min_support),
+        "--min-support must be within 0..1"
+    );
+    anyhow::ensure!(
+        config.margin.is_finite() && config.margin >= 0.0,
+        "--margin must be 0 or more"
+    );
+    anyhow::ensure!(
+        config.jackknife.is_finite() && config.jackknife >= 0.0,
+        "--jackknife must be 0 or more"
+    );
+    anyhow::ensure!(config.bins >= 1, "--bins must be at least 1");
+    let mut flights = Vec::with_capacity(args.logs.len());
+    for log in &args.logs {
+        let flight = mine::read_flight(std::path::Path::new(log))?;
+        for p in &flight.problems {
+            eprintln!("radd: {p}");
+        }
+        anyhow::ensure!(!flight.rows.is_empty(), "{log}: no rows");
+        flights.push(flight);
+    }
+    let command = mine::command_line(&args.logs, &args.output.display().to_string(), &config);
+    let mined = mine::mine(&flights, &config, &command);
+    let text = mine::to_toml(&mined);
+    std::fs::write(&args.output, text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.output.display()))?;
+    eprintln!(
+        "radd: {} rules from {} flights written to {}",
+        mined.rules.len(),
+        flights.len(),
+        args.output.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    use radd::ensemble::{Model, TrainConfig, VoteConfig, read_flight};
+    let mut cfg = TrainConfig {
+        features: radd::ensemble::features::parse_feature_list(&args.features)
+            .map_err(|e| anyhow::anyhow!("--features: {e}"))?,
+        standardise: !args.raw,
+        include_initialisation: args.include_initialisation,
+        holdout_every: args.holdout,
+        quantile: args.quantile,
+        seed: args.seed,
+        ..TrainConfig::default()
+    };
+    cfg.vote = VoteConfig {
+        quorum: args.quorum,
+        ..VoteConfig::default()
+    };
+    if let Some(w) = args.weights {
+        cfg.vote.weights.copy_from_slice(&w);
+    }
+    cfg.kmeans.k = args.k;
+    cfg.dbscan.eps = args.eps;
+    let flights = args
+        .logs
+        .iter()
+        .map(|p| read_flight(p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let command: Vec<String> = std::env::args().map(|a| radd::text::sanitize(&a)).collect();
+    let model = Model::train(&flights, &cfg, &command.join(" "))?;
+    model.save(&args.output)?;
+    let p = &model.provenance;
+    eprintln!(
+        "radd: trained on {} rows of {} flights, thresholds from {} rows of {} held-back flights; wrote {}",
+        p.rows,
+        p.flights.len(),
+        p.calibration_rows,
+        p.calibration_flights.len(),
+        args.output.display()
+    );
+    let ignored = model.ignored_features();
+    if !ignored.is_empty() {
+        let names: Vec<_> = ignored.iter().map(|f| f.name()).collect();
+        eprintln!(
+            "radd: ignored (constant in every training row): {}",
+            names.join(", ")
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

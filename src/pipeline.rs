@@ -46,6 +46,11 @@ impl RowStream {
         self.source.stats()
     }
 
+    /// The live link under the stream, to send on (STATUSTEXT back to the vehicle).
+    pub fn link(&self) -> Option<crate::ingest::live::LinkHandle> {
+        self.source.link()
+    }
+
     /// Rows produced so far.
     pub fn rows(&self) -> u64 {
         self.rows
@@ -77,7 +82,7 @@ impl Iterator for RowStream {
                         Event::Problem(p) => Some(Item::Problem(p.clone())),
                         Event::Connected { peer } => Some(Item::Connected(peer.clone())),
                         Event::Gap { reason } => Some(Item::Gap(reason.clone())),
-                        Event::Message(_) | Event::Row(_) => None,
+                        Event::Message(_) | Event::Row(_) | Event::Samples { .. } => None,
                     };
                     self.assembler.push(ev, &mut self.scratch);
                     self.take_rows();

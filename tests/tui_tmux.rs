@@ -10,15 +10,6 @@ use std::time::{Duration, Instant};
 
 use radd::tui::ui::fmt_t;
 
-/// Assertions about anomalous rows (`e` lands on one, its broken rules are listed) need
-/// rows judged by the engine. Until `radd::engine` is wired into `radd view` every row is
-/// "not judged" and those checks are replaced by checking that `e` says so.
-// ENGINE: return true once main.rs judges rows with radd::engine (or run the tests with
-// RADD_TEST_ENGINE=1).
-fn engine_judges_rows() -> bool {
-    std::env::var_os("RADD_TEST_ENGINE").is_some()
-}
-
 fn have_tmux() -> bool {
     Command::new("tmux")
         .arg("-V")
@@ -157,30 +148,20 @@ fn view_a_fault_flight_keys_and_clean_exit() {
             .is_some_and(|l| l.contains(&first))
     });
     s.keys(&["e"]);
-    if engine_judges_rows() {
-        let screen = s.wait_for("e to select an anomalous row", |scr| {
-            scr.lines().find(|l| l.starts_with('▶')).is_some_and(|l| {
-                l.contains("R rule") || l.contains("! both") || l.contains("E ensemble")
-            })
-        });
-        let sel = selected_line(&screen);
+    let screen = s.wait_for("e to select an anomalous row", |scr| {
+        scr.lines().find(|l| l.starts_with('▶')).is_some_and(|l| {
+            l.contains("R rule") || l.contains("! both") || l.contains("E ensemble")
+        })
+    });
+    let sel = selected_line(&screen);
+    assert!(
+        sel.contains("R rule") || sel.contains("! both") || sel.contains("E ensemble"),
+        "e selects an anomalous row:\n{screen}"
+    );
+    if sel.contains("R rule") || sel.contains("! both") {
         assert!(
-            sel.contains("R rule") || sel.contains("! both") || sel.contains("E ensemble"),
-            "e selects an anomalous row:\n{screen}"
-        );
-        if sel.contains("R rule") || sel.contains("! both") {
-            assert!(
-                screen.contains("broken rules ("),
-                "its broken rules are listed:\n{screen}"
-            );
-        }
-    } else {
-        let screen = s.wait_for("e to say there is no anomalous row", |scr| {
-            scr.contains("no anomalous row")
-        });
-        assert!(
-            selected_line(&screen).contains(&first),
-            "e stays put when no row is anomalous:\n{screen}"
+            screen.contains("broken rules ("),
+            "its broken rules are listed:\n{screen}"
         );
     }
 
@@ -337,7 +318,11 @@ while True:
     wait = (m._timestamp - t0) / speed - (time.time() - w0)
     if wait > 0:
         time.sleep(wait)
-    conn.sendall(m.get_msgbuf())
+    try:
+        conn.sendall(m.get_msgbuf())
+    except OSError:
+        # The viewer quit before the flight ended.
+        sys.exit(0)
 time.sleep(1)
 conn.close()
 "#;
@@ -459,7 +444,12 @@ fn no_color_draws_without_colour_sequences() {
         })
     });
     assert!(!colour, "colour sequences with NO_COLOR set:\n{styled:?}");
-    assert!(styled.contains("? unjudged"), "outcome symbols remain");
+    assert!(
+        ["· normal", "R rule", "E ensemble", "! both", "? unjudged"]
+            .iter()
+            .any(|l| styled.contains(l)),
+        "outcome symbols remain"
+    );
     s.keys(&["q"]);
     assert!(s.wait_exit().contains("radd-exit=0"));
 }

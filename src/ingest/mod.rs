@@ -2,6 +2,7 @@
 //! becomes one stream of [`Event`]s from a [`Source`].
 
 pub mod csv;
+pub mod dataflash;
 pub mod frame;
 pub mod live;
 pub mod tlog;
@@ -60,6 +61,13 @@ pub enum Event {
     Message(TimedMessage),
     /// A source that already delivers rows (the paper's CSV).
     Row(Box<Row>),
+    /// What one record of a non-MAVLink log said (DataFlash), already in the row's terms,
+    /// at vehicle time `t` (s since boot) and receiver time `recv_t` (s).
+    Samples {
+        t: f64,
+        recv_t: f64,
+        samples: Vec<crate::telemetry::assemble::Sample>,
+    },
     /// Data may be missing from here: the link dropped, or bytes were skipped.
     Gap {
         reason: String,
@@ -89,6 +97,10 @@ pub trait Source: Send {
     /// A short, safe name for the source (file name or address).
     fn describe(&self) -> String;
     fn stats(&self) -> SourceStats;
+    /// Sending side of a live link (to answer the vehicle); `None` for files.
+    fn link(&self) -> Option<live::LinkHandle> {
+        None
+    }
 }
 
 /// The kind of a recorded file, found from its first bytes rather than its name.
@@ -106,6 +118,8 @@ pub struct OpenOptions {
     pub follow: bool,
     /// Do not ask a live vehicle for streams (no SET_MESSAGE_INTERVAL/REQUEST_DATA_STREAM).
     pub no_request: bool,
+    /// Ids, heartbeat and reconnection of live links.
+    pub link: live::LinkOptions,
 }
 
 /// Error opening a source: names what could not be opened and why.
@@ -194,10 +208,9 @@ pub fn open_file(path: &Path, opts: &OpenOptions) -> Result<Box<dyn Source>, Ope
             tlog::TlogSource::open(path, opts.follow).map_err(io)?,
         )),
         Some(FileKind::Csv) => Ok(Box::new(csv::CsvSource::open(path).map_err(io)?)),
-        Some(FileKind::DataFlash) => Err(OpenError::Format {
-            path: path.to_path_buf(),
-            what: "DataFlash (.bin) logs are not supported yet".into(),
-        }),
+        Some(FileKind::DataFlash) => Ok(Box::new(
+            dataflash::DataFlashSource::open(path).map_err(io)?,
+        )),
         None => Err(OpenError::Format {
             path: path.to_path_buf(),
             what: "not a telemetry log: neither a tlog, a DataFlash log nor a CSV with a header"

@@ -92,24 +92,40 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
     } else {
         "normal"
     };
-    lines.push(Line::from(vec![
-        Span::styled("matrix ", dim),
-        Span::styled(format!("rules {rule_side}"), base),
-        Span::styled(" × ", dim),
-        Span::styled(format!("ensemble {model_side}"), base),
-        Span::styled(
-            format!(
-                "  ({} rules checked, {} not checked)",
-                d.rules_checked, d.rules_not_checked
+    // The cell is on the first line; wide screens spell out both sides of the matrix,
+    // narrow ones fold the rule counts into the rules heading to save a line.
+    if wide {
+        lines.push(Line::from(vec![
+            Span::styled("matrix ", dim),
+            Span::styled(format!("rules {rule_side}"), base),
+            Span::styled(" × ", dim),
+            Span::styled(format!("ensemble {model_side}"), base),
+            Span::styled(
+                format!(
+                    "  ({} rules checked, {} not checked)",
+                    d.rules_checked, d.rules_not_checked
+                ),
+                dim,
             ),
-            dim,
-        ),
-    ]));
+        ]));
+    }
 
+    let mut rule_lines: Vec<Line> = Vec::new();
+    let mut vote_lines: Vec<Line> = Vec::new();
+    let mut rest: Vec<Line> = Vec::new();
     // Broken rules, with their evidence.
+    let counts = format!(
+        "{} rules checked, {} not checked",
+        d.rules_checked, d.rules_not_checked
+    );
     if !d.violations.is_empty() {
-        lines.push(Line::styled(
-            format!("broken rules ({}):", d.violations.len()),
+        let heading = if wide {
+            format!("broken rules ({}):", d.violations.len())
+        } else {
+            format!("broken rules ({}) of {counts}:", d.violations.len())
+        };
+        rule_lines.push(Line::styled(
+            heading,
             theme.outcome(Cell::RuleBroken).add_modifier(Modifier::BOLD),
         ));
         for v in &d.violations {
@@ -129,13 +145,20 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
             if wide {
                 spans.push(Span::styled(format!("  {}", sanitize(&v.text)), dim));
             }
-            lines.push(Line::from(spans));
+            rule_lines.push(Line::from(spans));
         }
+    }
+
+    if d.violations.is_empty() && !wide {
+        rule_lines.push(Line::from(vec![
+            Span::styled("rules ", dim),
+            Span::styled(format!("{rule_side} ({counts})"), base),
+        ]));
     }
 
     // The five votes.
     match &d.not_scored {
-        Some(why) => lines.push(Line::from(vec![
+        Some(why) => vote_lines.push(Line::from(vec![
             Span::styled("ensemble ", dim),
             Span::styled(format!("not scored: {}", sanitize(why)), base),
         ])),
@@ -149,14 +172,14 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
                 bold
             };
             if wide {
-                lines.push(Line::styled(
+                vote_lines.push(Line::styled(
                     format!("model votes: {yes} of {} say anomaly", d.votes.len()),
                     verdict_style,
                 ));
             }
             if wide {
                 for v in &d.votes {
-                    lines.push(Line::from(vec![
+                    vote_lines.push(Line::from(vec![
                         Span::styled(format!("  {:<8}", sanitize(&v.model)), bold),
                         Span::styled(
                             format!(
@@ -174,45 +197,52 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
                     ]));
                 }
             } else {
+                // Packed into as few lines as the pane's width allows, in two significant
+                // digits: the five votes fit one line from about 84 columns.
+                let width = inner.width as usize;
                 let mut spans = vec![Span::styled(
                     format!("votes {yes}/{}:", d.votes.len()),
                     verdict_style,
                 )];
-                spans.extend(d.votes.iter().flat_map(|v| {
-                    let s = if v.anomalous {
-                        theme.outcome(Cell::EnsembleAnomaly)
-                    } else {
-                        base
-                    };
-                    [
-                        Span::styled(
-                            format!(
-                                " {}{} {}/{}",
-                                if v.anomalous { "✗" } else { "" },
-                                sanitize(&v.model),
-                                short(v.score),
-                                short(v.threshold)
-                            ),
-                            s,
-                        ),
-                        Span::styled(" ·", dim),
-                    ]
-                }));
-                lines.push(Line::from(spans));
+                let mut used = spans[0].width();
+                for v in &d.votes {
+                    let text = format!(
+                        " {}{} {}/{}",
+                        if v.anomalous { "✗" } else { "" },
+                        sanitize(&v.model),
+                        sig2(v.score),
+                        sig2(v.threshold)
+                    );
+                    let n = text.chars().count();
+                    if used + n > width && used > 0 {
+                        vote_lines.push(Line::from(std::mem::take(&mut spans)));
+                        used = 0;
+                    }
+                    used += n;
+                    spans.push(Span::styled(
+                        text,
+                        if v.anomalous {
+                            theme.outcome(Cell::EnsembleAnomaly)
+                        } else {
+                            base
+                        },
+                    ));
+                }
+                vote_lines.push(Line::from(spans));
             }
         }
-        None => lines.push(Line::styled("ensemble: no votes", dim)),
+        None => vote_lines.push(Line::styled("ensemble: no votes", dim)),
     }
 
     // STATUSTEXT of the row, and what the link did.
     if j.row.gap_before {
-        lines.push(Line::styled(
+        rest.push(Line::styled(
             "data lost before this row (gap)",
             theme.alert(),
         ));
     }
     for e in &j.row.events {
-        lines.push(Line::from(vec![
+        rest.push(Line::from(vec![
             Span::styled(format!("{:<6} ", severity_name(e.severity)), dim),
             Span::styled(sanitize(&e.text), base),
         ]));
@@ -224,7 +254,7 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
             .iter()
             .map(|(r, n)| format!("{}×{n}", sanitize(r)))
             .collect();
-        lines.push(Line::from(vec![
+        rest.push(Line::from(vec![
             Span::styled(format!("alert {}: ", k + 1), theme.alert()),
             Span::styled(
                 format!(
@@ -243,7 +273,41 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
             ),
         ]));
     }
+    if wide {
+        lines.extend(rule_lines);
+        lines.extend(vote_lines);
+    } else {
+        // 80×24 has six lines here: the vote line comes before the rules so it is never
+        // cut off, and a long list of broken rules says how many it could not show.
+        lines.extend(vote_lines);
+        let room = (inner.height as usize).saturating_sub(lines.len()).max(2);
+        if rule_lines.len() > room {
+            let hidden = rule_lines.len() - (room - 1);
+            rule_lines.truncate(room - 1);
+            rule_lines.push(Line::styled(
+                format!("  … and {hidden} more (a wider terminal shows them all)"),
+                dim,
+            ));
+        }
+        lines.extend(rule_lines);
+    }
+    lines.extend(rest);
     Paragraph::new(lines).style(base).render(inner, buf);
+}
+
+/// Two significant digits: 93, 8.7, 0.31, 1.2e6.
+fn sig2(v: f64) -> String {
+    let a = v.abs();
+    if !v.is_finite() {
+        format!("{v}")
+    } else if a == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let decimals = (1 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.decimals$}")
+    }
 }
 
 fn cell_sentence(c: Cell) -> &'static str {
@@ -253,5 +317,20 @@ fn cell_sentence(c: Cell) -> &'static str {
         Cell::EnsembleAnomaly => "ensemble anomaly",
         Cell::Both => "rule broken and ensemble anomaly",
         Cell::NotJudged => "not judged",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sig2;
+
+    #[test]
+    fn two_significant_digits() {
+        assert_eq!(sig2(92.54), "93");
+        assert_eq!(sig2(8.74), "8.7");
+        assert_eq!(sig2(0.314), "0.31");
+        assert_eq!(sig2(-0.0012), "-0.0012");
+        assert_eq!(sig2(0.0), "0");
+        assert_eq!(sig2(1.5e6), "1.5e6");
     }
 }
