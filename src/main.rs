@@ -41,6 +41,17 @@ enum Command {
     Mine(MineArgs),
     /// Train the five-model ensemble on logs of normal flights and save it.
     Train(TrainArgs),
+    /// Judge every row with the five-model ensemble and print the verdicts (JSON lines).
+    Score(ScoreArgs),
+}
+
+#[derive(clap::Args)]
+struct ScoreArgs {
+    #[command(flatten)]
+    src: SourceArgs,
+    /// A model made by `radd train` (default: the one built in).
+    #[arg(long)]
+    model: Option<std::path::PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -69,6 +80,10 @@ struct MineArgs {
     /// Widen each bound by this fraction of the mined range (plus a per-unit floor).
     #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().margin)]
     margin: f64,
+    /// Absolute widening for one unit, e.g. `--floor rad=0.05` (repeatable; defaults: rad
+    /// 0.02, rad/s 0.02, m/s 0.2, m/s/s 0.3, % 2, us 20, A 1, m 0.5, ratio 0.05).
+    #[arg(long = "floor", value_name = "UNIT=VALUE")]
+    floors: Vec<String>,
     /// Also widen each bound by this multiple of how far the most extreme flight reaches
     /// past the next one (an estimate of how far an unseen flight may go).
     #[arg(long, default_value_t = radd::rules::mine::MineConfig::default().jackknife)]
@@ -324,6 +339,7 @@ fn main() -> ExitCode {
         Command::Rules(RulesCommand::Lint { files }) => cmd_rules_lint(&files),
         Command::Mine(args) => cmd_mine(args),
         Command::Train(args) => cmd_train(args),
+        Command::Score(args) => cmd_score(args),
     };
     match result {
         Ok(code) => code,
@@ -644,6 +660,17 @@ fn cmd_mine(args: MineArgs) -> anyhow::Result<ExitCode> {
         min_flights: args.min_flights,
         ..Default::default()
     };
+    for spec in &args.floors {
+        let parsed = spec
+            .split_once('=')
+            .and_then(|(u, v)| v.trim().parse::<f64>().ok().map(|v| (u.trim(), v)));
+        match parsed {
+            Some((unit, v)) if v.is_finite() && v >= 0.0 => config.set_floor(unit, v),
+            _ => {
+                anyhow::bail!("--floor {spec}: expected UNIT=VALUE with VALUE >= 0, e.g. rad=0.05")
+            }
+        }
+    }
     if let Some(names) = &args.fields {
         config.fields = names
             .iter()
@@ -740,4 +767,48 @@ fn cmd_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_score(args: ScoreArgs) -> anyhow::Result<ExitCode> {
+    use radd::ensemble::Model;
+    let loaded = args.model.as_deref().map(Model::load).transpose()?;
+    let model = loaded.as_ref().unwrap_or_else(|| Model::builtin_ref());
+    let mut scorer = model.scorer();
+    let mut stream = open_stream(&args.src)?;
+    let live = args.src.follow || ingest::live::is_address(&args.src.source);
+    let mut out = BufWriter::new(io::stdout().lock());
+    let mut alerts = 0u64;
+    for item in stream.by_ref() {
+        if radd::stop_requested() {
+            break;
+        }
+        let Item::Row(row) = item else {
+            report(&item);
+            continue;
+        };
+        let v = scorer.score(&row);
+        alerts += u64::from(v.anomalous);
+        let mut line = serde_json::Map::new();
+        line.insert("t".into(), row.t.into());
+        line.insert("phase".into(), row.phase.name().into());
+        line.insert("explain".into(), v.explain().into());
+        line.insert("verdict".into(), serde_json::to_value(&v)?);
+        output::write_jsonl(&mut out, &line)?;
+        if live {
+            out.flush()?;
+        }
+    }
+    out.flush()?;
+    summary(&stream);
+    eprintln!(
+        "radd: {alerts} of {} rows anomalous by the ensemble",
+        stream.rows()
+    );
+    Ok(if stream.rows() == 0 {
+        ExitCode::from(EXIT_ERROR)
+    } else if alerts > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
