@@ -4,7 +4,8 @@
 //! increasing across the joins, as across a reboot), read at 10 rows a second through the
 //! same tlog reader and pipeline `radd view` uses. Decisions are hand-made in the shape the
 //! engine gives (five votes per row, violations on the fault rows), so rows weigh what
-//! they will weigh with the engine; the engine's own judging time is not in these figures.
+//! they will weigh with the engine; one open benchmark and the memory figure use the real
+//! engine (built-in rules and model) instead.
 //!
 //! Targets (issue 5): one 200×60 frame ≤ 5 ms; opening such a log ready to scroll < 1 s;
 //! resident memory < 150 MB. Run: `cargo bench --bench tui`.
@@ -129,6 +130,21 @@ fn options() -> Options {
 /// Reads the hour through the pipeline, judges and loads every row: `radd view` up to the
 /// first frame, minus the terminal.
 fn open_hour(data: &'static [u8]) -> App {
+    open_hour_with(data, judge)
+}
+
+/// The same, judged by radd's engine with its built-in rules and model.
+fn open_hour_engine(data: &'static [u8]) -> App {
+    let mut engine = radd::engine::Judge::new(&radd::engine::EngineConfig {
+        rules: Vec::new(),
+        model: None,
+        window: radd::decide::default_window(),
+    })
+    .expect("built-in engine");
+    open_hour_with(data, move |row| engine.judge(row))
+}
+
+fn open_hour_with(data: &'static [u8], mut judge: impl FnMut(Row) -> Judged) -> App {
     let mut app = App::new(options());
     for item in hour_stream(data) {
         if let Item::Row(r) = item {
@@ -184,6 +200,9 @@ fn bench(c: &mut Criterion) {
     g.bench_function("hour_tlog_10hz_to_scrollable_app", |b| {
         b.iter(|| open_hour(data))
     });
+    g.bench_function("hour_tlog_10hz_judged_by_engine_to_scrollable_app", |b| {
+        b.iter(|| open_hour_engine(data))
+    });
     let judged: Vec<Judged> = {
         let src = open_hour(data);
         src.seq_range()
@@ -211,12 +230,14 @@ fn main() {
     // Memory first, before the benches allocate their copies: one hour loaded, as
     // `radd view` holds it.
     let t0 = Instant::now();
-    let app = open_hour(fixture());
+    let app = open_hour_engine(fixture());
     let open_s = t0.elapsed().as_secs_f64();
     let hwm = vm_hwm_kb();
     eprintln!(
-        "tui: {} rows (1 h at 10 Hz) read, judged and loaded in {open_s:.3} s; peak resident memory (VmHWM) {:.1} MB",
+        "tui: {} rows (1 h at 10 Hz) read, judged by the engine and loaded in {open_s:.3} s ({} anomalous, {} alerts); peak resident memory (VmHWM) {:.1} MB",
         app.len(),
+        app.anomalous_rows(),
+        app.alerts().len(),
         hwm as f64 / 1024.0
     );
     drop(app);
