@@ -354,9 +354,10 @@ impl App {
         &self.alerts
     }
 
-    /// The alert containing row `seq`, by index.
+    /// The alert containing row `seq`, by index: from its onset (the first anomalous row of
+    /// the window that raised it) to the row before the one that cleared it.
     pub fn alert_at(&self, seq: u64) -> Option<usize> {
-        let i = self.alerts.partition_point(|a| a.start <= seq);
+        let i = self.alerts.partition_point(|a| a.onset <= seq);
         i.checked_sub(1).filter(|&k| seq < self.alerts[k].end)
     }
 
@@ -864,6 +865,8 @@ mod tests {
         a.key(key('g'));
         a.key(key('a'));
         assert_eq!(a.selected(), 5, "alert onset");
+        assert_eq!(a.alert_at(5), Some(0), "the onset row belongs to its alert");
+        assert_eq!(a.alert_at(4), None);
         a.key(key('a'));
         assert_eq!(a.selected(), 5, "only one alert");
         assert!(a.status().unwrap().contains("no alert after"));

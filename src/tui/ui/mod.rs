@@ -154,7 +154,7 @@ pub fn draw(f: &mut Frame, app: &mut App) {
     .areas(area);
     let wide = area.width >= 140 && area.height >= 30;
     let (table, details) = if wide {
-        let dw = (area.width * 7 / 20).clamp(50, 80);
+        let dw = (area.width * 2 / 5).clamp(50, 80);
         let [t, d] = Layout::horizontal([Constraint::Min(60), Constraint::Length(dw)]).areas(body);
         (t, d)
     } else {

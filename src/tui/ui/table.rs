@@ -125,7 +125,7 @@ fn columns(width: u16) -> Vec<Col> {
     let mut used: u16 = 2 + decision + base.iter().map(|c| c.width + 1).sum::<u16>();
     let mut cols = base;
     // Wide tables keep room for the row's STATUSTEXT at the end.
-    let reserve = if width >= 100 { 24 } else { 0 };
+    let reserve = if width >= 90 { 24 } else { 0 };
     for c in extra {
         if used + c.width + reserve < width {
             used += c.width + 1;

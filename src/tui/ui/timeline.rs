@@ -55,10 +55,10 @@ pub(super) fn draw_timeline(buf: &mut Buffer, area: Rect, app: &App, theme: &The
         }
     }
     for a in app.alerts() {
-        if a.start >= end {
+        if a.onset >= end {
             continue;
         }
-        let (c0, c1) = (col_of(a.start), col_of(a.end.max(a.start + 1) - 1));
+        let (c0, c1) = (col_of(a.onset), col_of(a.end.max(a.onset + 1) - 1));
         for c in c0..=c1 {
             marks[c as usize] = 2;
         }
