@@ -291,9 +291,7 @@ impl Window {
                 if !alert.phases.contains(&phase) {
                     alert.phases.push(phase);
                 }
-                for r in reasons {
-                    *alert.reasons.entry((*r).to_string()).or_default() += 1;
-                }
+                count_reasons(&mut alert.reasons, reasons);
                 None
             }
             None if share >= self.config.threshold && anomalous => {
@@ -329,6 +327,19 @@ impl Window {
     /// Ends the stream: an alert still open stays open (`end` = None) and is returned.
     pub fn finish(&mut self) -> Option<Alert> {
         self.open.take()
+    }
+}
+
+/// Counts reasons without allocating a key for one already counted: the TUI recomputes
+/// every alert of an hour-long log when its threshold slider moves.
+fn count_reasons(map: &mut BTreeMap<String, usize>, reasons: &[&str]) {
+    for r in reasons {
+        match map.get_mut(*r) {
+            Some(n) => *n += 1,
+            None => {
+                map.insert((*r).to_string(), 1);
+            }
+        }
     }
 }
 

@@ -10,15 +10,6 @@ use std::time::{Duration, Instant};
 
 use radd::tui::ui::fmt_t;
 
-/// Assertions about anomalous rows (`e` lands on one, its broken rules are listed) need
-/// rows judged by the engine. Until `radd::engine` is wired into `radd view` every row is
-/// "not judged" and those checks are replaced by checking that `e` says so.
-// ENGINE: return true once main.rs judges rows with radd::engine (or run the tests with
-// RADD_TEST_ENGINE=1).
-fn engine_judges_rows() -> bool {
-    std::env::var_os("RADD_TEST_ENGINE").is_some()
-}
-
 fn have_tmux() -> bool {
     Command::new("tmux")
         .arg("-V")
@@ -71,6 +62,13 @@ impl Session {
             .output()
             .expect("display-message");
         String::from_utf8_lossy(&out.stdout).trim().to_string()
+    }
+
+    /// Waits until radd has exited and the shell has reported the terminal mode after it.
+    fn wait_exit(&self) -> String {
+        self.wait_for("radd to exit", |s| {
+            s.contains("radd-exit=") && s.contains("tty-")
+        })
     }
 
     /// Waits until the screen satisfies `pred`; returns the screen.
@@ -135,31 +133,35 @@ fn view_a_fault_flight_keys_and_clean_exit() {
 
     // G: the last row of the flight is selected.
     s.keys(&["G"]);
-    let screen = s.capture();
-    assert!(
-        selected_line(&screen).contains(&last),
-        "G selects {last}:\n{screen}"
-    );
+    s.wait_for(&format!("G to select the last row, {last}"), |scr| {
+        scr.lines()
+            .find(|l| l.starts_with('▶'))
+            .is_some_and(|l| l.contains(&last))
+    });
 
     // e: the next anomalous row (backwards from the end: E; forwards from the top: e).
-    s.keys(&["g", "e"]);
-    let screen = s.capture();
-    if engine_judges_rows() {
-        let sel = selected_line(&screen);
+    let first = fmt_t(rows[0].t);
+    s.keys(&["g"]);
+    s.wait_for("g to select the first row", |scr| {
+        scr.lines()
+            .find(|l| l.starts_with('▶'))
+            .is_some_and(|l| l.contains(&first))
+    });
+    s.keys(&["e"]);
+    let screen = s.wait_for("e to select an anomalous row", |scr| {
+        scr.lines().find(|l| l.starts_with('▶')).is_some_and(|l| {
+            l.contains("R rule") || l.contains("! both") || l.contains("E ensemble")
+        })
+    });
+    let sel = selected_line(&screen);
+    assert!(
+        sel.contains("R rule") || sel.contains("! both") || sel.contains("E ensemble"),
+        "e selects an anomalous row:\n{screen}"
+    );
+    if sel.contains("R rule") || sel.contains("! both") {
         assert!(
-            sel.contains("R rule") || sel.contains("! both") || sel.contains("E ensemble"),
-            "e selects an anomalous row:\n{screen}"
-        );
-        if sel.contains("R rule") || sel.contains("! both") {
-            assert!(
-                screen.contains("broken rules ("),
-                "its broken rules are listed:\n{screen}"
-            );
-        }
-    } else {
-        assert!(
-            screen.contains("no anomalous row"),
-            "without the engine no row is anomalous, and e says so:\n{screen}"
+            screen.contains("broken rules ("),
+            "its broken rules are listed:\n{screen}"
         );
     }
 
@@ -176,22 +178,21 @@ fn view_a_fault_flight_keys_and_clean_exit() {
     };
     let k0 = knob(&before).expect("slider knob");
     s.keys(&["]"]);
-    let after = s.capture();
-    assert!(after.contains(" 0.65 "), "threshold raised:\n{after}");
+    let after = s.wait_for("the threshold to rise to 0.65", |scr| {
+        scr.contains(" 0.65 ")
+    });
     let k1 = knob(&after).expect("slider knob");
     assert!(k1 > k0, "knob moved right: {k0} -> {k1}");
 
     // ?: the help overlay.
     s.keys(&["?"]);
-    let screen = s.capture();
-    assert!(
-        screen.contains("radd keys") && screen.contains("next / previous alert"),
-        "{screen}"
-    );
+    s.wait_for("the help overlay", |scr| {
+        scr.contains("radd keys") && scr.contains("next / previous alert")
+    });
 
     // q: clean exit, terminal restored.
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
     assert!(
         screen.contains("tty-icanon"),
@@ -211,7 +212,7 @@ fn ctrl_c_restores_the_terminal() {
     let s = Session::start("ctrlc", &shell(&format!("view {}", fixture.display())));
     s.wait_for("the log to load", |s| s.contains("end of log"));
     s.keys(&["C-c"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
     assert!(screen.contains("tty-icanon"), "{screen}");
     assert_eq!(s.display("#{alternate_on}"), "0");
@@ -229,7 +230,7 @@ fn demo_opens_the_bundled_flight_from_any_directory() {
     let screen = s.wait_for("the demo to load", |s| s.contains("end of log"));
     assert!(screen.contains("motor_failure_crash_01"), "{screen}");
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
 }
 
@@ -276,7 +277,7 @@ fn tail_follows_a_log_while_it_is_written() {
         "the live view follows the newest row:\n{later}"
     );
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
 }
 
@@ -317,7 +318,11 @@ while True:
     wait = (m._timestamp - t0) / speed - (time.time() - w0)
     if wait > 0:
         time.sleep(wait)
-    conn.sendall(m.get_msgbuf())
+    try:
+        conn.sendall(m.get_msgbuf())
+    except OSError:
+        # The viewer quit before the flight ended.
+        sys.exit(0)
 time.sleep(1)
 conn.close()
 "#;
@@ -376,8 +381,123 @@ fn tail_a_pymavlink_server_while_the_flight_plays() {
     });
     assert!(selected_line(&later).contains(':'), "{later}");
     s.keys(&["q"]);
-    let screen = s.wait_for("radd to exit", |s| s.contains("radd-exit="));
+    let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
     let _ = server.kill();
     let _ = server.wait();
+}
+
+#[test]
+fn a_panic_restores_the_terminal_and_shows_its_message() {
+    if !have_tmux() {
+        eprintln!("SKIPPED: tmux is not installed");
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let s = Session::start(
+        "panic",
+        &format!(
+            "env RUST_BACKTRACE=0 RADD_TUI_PANIC_AFTER_FIRST_FRAME=1 {}",
+            shell(&format!("view {}", fixture.display()))
+        ),
+    );
+    let screen = s.wait_exit();
+    assert!(
+        screen.contains("panicking after the first frame"),
+        "{screen}"
+    );
+    assert!(
+        screen.contains("tty-icanon"),
+        "canonical mode is back:\n{screen}"
+    );
+    assert_eq!(s.display("#{alternate_on}"), "0", "alternate screen left");
+}
+
+#[test]
+fn no_color_draws_without_colour_sequences() {
+    if !have_tmux() {
+        eprintln!("SKIPPED: tmux is not installed");
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/motor_failure_crash_01.tlog");
+    let s = Session::start(
+        "nocolor",
+        &format!(
+            "env NO_COLOR=1 {}",
+            shell(&format!("view {}", fixture.display()))
+        ),
+    );
+    s.wait_for("the log to load", |s| s.contains("end of log"));
+    let out = Command::new("tmux")
+        .args(["capture-pane", "-p", "-e", "-t", &s.name])
+        .output()
+        .expect("capture-pane");
+    let styled = String::from_utf8_lossy(&out.stdout);
+    // SGR colour parameters: 30-37/90-97 fg, 40-47/100-107 bg, 38;…/48;… extended.
+    let colour = styled.split("\x1b[").skip(1).any(|seq| {
+        let params = seq.split('m').next().unwrap_or("");
+        params.split(';').any(|p| {
+            matches!(
+                p.parse::<u32>(),
+                Ok(30..=38 | 40..=48 | 90..=97 | 100..=107)
+            )
+        })
+    });
+    assert!(!colour, "colour sequences with NO_COLOR set:\n{styled:?}");
+    assert!(
+        ["· normal", "R rule", "E ensemble", "! both", "? unjudged"]
+            .iter()
+            .any(|l| styled.contains(l)),
+        "outcome symbols remain"
+    );
+    s.keys(&["q"]);
+    assert!(s.wait_exit().contains("radd-exit=0"));
+}
+
+#[test]
+fn sigint_from_outside_restores_the_terminal() {
+    if !have_tmux() {
+        eprintln!("SKIPPED: tmux is not installed");
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let s = Session::start("sigint", &shell(&format!("view {}", fixture.display())));
+    s.wait_for("the log to load", |s| s.contains("end of log"));
+    // The pane runs sh, whose child is radd.
+    let sh = s.display("#{pane_pid}");
+    let out = Command::new("pgrep")
+        .args(["-P", &sh])
+        .output()
+        .expect("pgrep");
+    let pid = String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .next()
+        .expect("radd's pid")
+        .to_string();
+    let st = Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .expect("kill");
+    assert!(st.success());
+    let screen = s.wait_exit();
+    assert!(screen.contains("radd-exit=0"), "{screen}");
+    assert!(screen.contains("tty-icanon"), "{screen}");
+    assert_eq!(s.display("#{alternate_on}"), "0");
+}
+
+#[test]
+fn the_viewer_refuses_a_stdout_that_is_not_a_terminal() {
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let out = Command::new(env!("CARGO_BIN_EXE_radd"))
+        .arg("view")
+        .arg(&fixture)
+        .output()
+        .expect("radd runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty(), "nothing on stdout");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("not one") && err.contains("radd rows"),
+        "{err}"
+    );
 }

@@ -42,11 +42,16 @@ pub struct Options {
     pub history: usize,
 }
 
-#[derive(Debug, Clone, Copy)]
+/// What the window needs of a row, kept apart from the row so that recomputing every
+/// alert when the slider moves reads a few bytes a row and allocates nothing per row.
+#[derive(Debug, Clone)]
 struct Flag {
     t: f64,
     phase: Phase,
     cell: Cell,
+    /// The row's reasons (rule ids, model names) as indices into `App::reason_names`;
+    /// empty, and unallocated, for rows that are not anomalous.
+    reasons: Box<[u32]>,
 }
 
 /// An alert with the rows it spans, as absolute row numbers (see [`App::seq_range`]).
@@ -103,6 +108,8 @@ pub struct App {
     hysteresis: f64,
     alerts: Vec<AlertSpan>,
     alerts_dirty: bool,
+    reason_names: Vec<Box<str>>,
+    reason_ids: std::collections::HashMap<Box<str>, u32>,
     anomalous: usize,
     link: LinkState,
     problems: u64,
@@ -150,6 +157,8 @@ impl App {
             hysteresis: opts.window.hysteresis,
             alerts: Vec::new(),
             alerts_dirty: false,
+            reason_names: Vec::new(),
+            reason_ids: std::collections::HashMap::new(),
             anomalous: 0,
             link: LinkState::Waiting,
             problems: 0,
@@ -200,10 +209,20 @@ impl App {
             self.rows.pop_front();
             self.dropped += 1;
         }
+        let reasons: Box<[u32]> = if j.decision.cell.anomalous() {
+            j.decision
+                .reasons()
+                .into_iter()
+                .map(|r| self.intern(r))
+                .collect()
+        } else {
+            Box::new([])
+        };
         let flag = Flag {
             t: j.row.t,
             phase: j.row.phase,
             cell: j.decision.cell,
+            reasons,
         };
         self.anomalous += flag.cell.anomalous() as usize;
         self.flags.push_back(flag);
@@ -235,28 +254,34 @@ impl App {
         }
     }
 
+    fn intern(&mut self, reason: &str) -> u32 {
+        if let Some(&id) = self.reason_ids.get(reason) {
+            return id;
+        }
+        let id = self.reason_names.len() as u32;
+        self.reason_names.push(reason.into());
+        self.reason_ids.insert(reason.into(), id);
+        id
+    }
+
     fn recompute_alerts(&mut self) {
         self.alerts_dirty = false;
-        // Reasons are only gathered for anomalous rows: the rest pass an empty slice, so
-        // a recomputation over a long quiet log allocates almost nothing.
-        let reasons: Vec<Vec<&str>> = self
-            .rows
+        // Every anomalous row's reasons, end to end, borrowed from the interned names:
+        // one allocation for the whole log.
+        let names: Vec<&str> = self.reason_names.iter().map(|n| &**n).collect();
+        let flat: Vec<&str> = self
+            .flags
             .iter()
-            .zip(&self.flags)
-            .map(|(j, f)| {
-                if f.cell.anomalous() {
-                    j.decision.reasons()
-                } else {
-                    Vec::new()
-                }
-            })
+            .flat_map(|f| f.reasons.iter().map(|&i| names[i as usize]))
             .collect();
+        let mut offset = 0;
         let alerts = alerts_over(
             self.window,
-            self.flags
-                .iter()
-                .zip(&reasons)
-                .map(|(f, r)| (f.t, f.phase, f.cell.anomalous(), r.as_slice())),
+            self.flags.iter().map(|f| {
+                let r = &flat[offset..offset + f.reasons.len()];
+                offset += f.reasons.len();
+                (f.t, f.phase, f.cell.anomalous(), r)
+            }),
         );
         let flags = &self.flags;
         let at = |t: f64| self.dropped + flags.partition_point(|f| f.t < t) as u64;
@@ -297,9 +322,10 @@ impl App {
 
     /// One past the last row the view shows (frozen views stop early).
     pub fn view_end(&self) -> u64 {
+        // A frozen view whose rows have all been dropped shows what is left.
         self.frozen_end
             .unwrap_or_else(|| self.end())
-            .min(self.end())
+            .clamp(self.dropped, self.end())
     }
 
     /// Row numbers kept: `dropped .. end`.
@@ -328,9 +354,10 @@ impl App {
         &self.alerts
     }
 
-    /// The alert containing row `seq`, by index.
+    /// The alert containing row `seq`, by index: from its onset (the first anomalous row of
+    /// the window that raised it) to the row before the one that cleared it.
     pub fn alert_at(&self, seq: u64) -> Option<usize> {
-        let i = self.alerts.partition_point(|a| a.start <= seq);
+        let i = self.alerts.partition_point(|a| a.onset <= seq);
         i.checked_sub(1).filter(|&k| seq < self.alerts[k].end)
     }
 
@@ -397,7 +424,7 @@ impl App {
 
     fn clamp(&mut self) {
         let end = self.view_end();
-        if end == self.dropped {
+        if end <= self.dropped {
             self.selected = self.dropped;
             return;
         }
@@ -480,6 +507,7 @@ impl App {
     fn haystack_matches(j: &Judged, needle: &str) -> bool {
         let has = |s: &str| s.to_lowercase().contains(needle);
         has(j.row.phase.name())
+            || super::ui::fmt_t(j.row.t).contains(needle)
             || j.row.mode.as_deref().is_some_and(has)
             || has(j.decision.cell.name())
             || j.row.events.iter().any(|e| has(&e.text))
@@ -762,6 +790,24 @@ mod tests {
     }
 
     #[test]
+    fn a_frozen_view_survives_its_rows_being_dropped() {
+        let mut a = app(Mode::Live, 10);
+        for i in 0..10 {
+            a.push_row(judged(i as f64, Cell::Normal));
+        }
+        a.key(key('f'));
+        for i in 10..35 {
+            a.push_row(judged(i as f64, Cell::Normal));
+        }
+        assert_eq!(a.dropped(), 25);
+        assert!(a.selected() >= a.dropped() && a.selected() < a.end());
+        a.key(key('k'));
+        a.key(key('G'));
+        a.scroll_to_selection(5);
+        assert!(a.selected_row().is_some());
+    }
+
+    #[test]
     fn threshold_and_window_keys_recompute_alerts() {
         let mut a = app(Mode::Review, usize::MAX);
         // Two anomalous rows of three in a row, then quiet: 2/3 = 0.67.
@@ -819,6 +865,8 @@ mod tests {
         a.key(key('g'));
         a.key(key('a'));
         assert_eq!(a.selected(), 5, "alert onset");
+        assert_eq!(a.alert_at(5), Some(0), "the onset row belongs to its alert");
+        assert_eq!(a.alert_at(4), None);
         a.key(key('a'));
         assert_eq!(a.selected(), 5, "only one alert");
         assert!(a.status().unwrap().contains("no alert after"));

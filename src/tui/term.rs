@@ -59,12 +59,19 @@ fn enter() -> io::Result<(Guard, Terminal<CrosstermBackend<Stdout>>)> {
     Ok((guard, terminal))
 }
 
+/// Set in the environment, makes the loop panic after its first frame: the end-to-end
+/// test that the terminal is restored on panic uses it (tests/tui_tmux.rs).
+const PANIC_SEAM: &str = "RADD_TUI_PANIC_AFTER_FIRST_FRAME";
+
 pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
+    let panic_seam = std::env::var_os(PANIC_SEAM).is_some();
     let (_guard, mut terminal) = enter()?;
     let mut dirty = true;
     let mut feed_open = true;
     let mut ended = false;
     loop {
+        // Rows still waiting after this frame's budget: look at keys without sleeping.
+        let mut backlog = false;
         if feed_open {
             let t0 = Instant::now();
             loop {
@@ -74,6 +81,7 @@ pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
                         app.push(f);
                         dirty = true;
                         if t0.elapsed() > DRAIN_BUDGET {
+                            backlog = true;
                             break;
                         }
                     }
@@ -92,11 +100,14 @@ pub fn run(mut app: App, feed: Receiver<Feed>) -> anyhow::Result<()> {
         if dirty {
             terminal.draw(|f| ui::draw(f, &mut app))?;
             dirty = false;
+            if panic_seam {
+                panic!("{PANIC_SEAM} is set: panicking after the first frame");
+            }
         }
         if app.should_quit() || crate::stop_requested() {
             break;
         }
-        if event::poll(TICK)? {
+        if event::poll(if backlog { Duration::ZERO } else { TICK })? {
             // Take every pending input before drawing again: a held key or a wheel burst
             // costs one frame, not one per event.
             loop {
