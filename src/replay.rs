@@ -56,6 +56,8 @@ pub fn serve(
         link: LinkOptions {
             heartbeat: false,
             give_up_after: None,
+            // A client that only listens is still connected.
+            silence: None,
             ..LinkOptions::default()
         },
     };

@@ -609,3 +609,39 @@ fn a_silent_tcp_peer_is_a_gap_and_then_the_end() {
     assert!(listener.accept().is_err(), "radd reconnected");
     drop(vehicle);
 }
+
+#[test]
+fn without_silence_a_quiet_client_stays_connected() {
+    // How `radd replay` serves: the client may only listen.
+    let port = free_port();
+    let opts = OpenOptions {
+        no_request: true,
+        link: LinkOptions {
+            heartbeat: false,
+            give_up_after: Some(Duration::ZERO),
+            silence: None,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let events = Events::open(&format!("tcpin:{port}"), &opts);
+    let mut client = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    events.until(Duration::from_secs(3), "Connected", |e| {
+        matches!(e, Event::Connected { .. })
+    });
+    assert!(
+        events.next(Duration::from_millis(3800)).is_none(),
+        "no gap for a quiet client"
+    );
+    events
+        .handle
+        .send_raw(&frame(MavlinkVersion::V2, 0, &attitude(3)))
+        .unwrap();
+    let got = parse_all(&read_for(&mut client, Duration::from_millis(300)));
+    assert_eq!(
+        got.len(),
+        1,
+        "nothing but the served frame (no heartbeat): {got:?}"
+    );
+    assert_eq!((got[0].1, got[0].2), (1, 1), "sent as recorded");
+}

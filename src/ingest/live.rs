@@ -9,7 +9,7 @@
 //! What ends a link: Ctrl-C ([`crate::stop_requested`]) or dropping the source, at once
 //! (reads time out every [`READ_TIMEOUT`] so the thread notices); otherwise the link
 //! never ends by itself while it is up. When it goes down (the connection closes, or no
-//! byte arrives for [`SILENCE`]) it marks a gap and reconnects with back-off from
+//! byte arrives for [`LinkOptions::silence`], default [`SILENCE`]) it marks a gap and reconnects with back-off from
 //! [`BACKOFF_START`] doubling to [`BACKOFF_MAX`]; after [`LinkOptions::give_up_after`]
 //! down (default 10 s; `None` = never) it ends and the stream is over. A listening link
 //! (`tcpin:`, `udpin:`) waits for its first peer as long as it takes.
@@ -63,6 +63,9 @@ pub struct LinkOptions {
     pub heartbeat: bool,
     /// End the link after it has been down this long; `None` = keep trying for ever.
     pub give_up_after: Option<Duration>,
+    /// No byte for this long and the link counts as down (default [`SILENCE`]). `None`:
+    /// only a closed connection does — for serving a log to clients that may say nothing.
+    pub silence: Option<Duration>,
 }
 
 impl Default for LinkOptions {
@@ -72,6 +75,7 @@ impl Default for LinkOptions {
             compid: 190,
             heartbeat: true,
             give_up_after: Some(Duration::from_secs(10)),
+            silence: Some(SILENCE),
         }
     }
 }
@@ -161,6 +165,7 @@ pub fn open_link(spec: &str, opts: &OpenOptions) -> Result<LiveSource, OpenError
             (opts.link.sysid, opts.link.compid),
         ),
         give_up: opts.link.give_up_after,
+        silence: opts.link.silence,
         framer: Framer::new(),
         stats: SourceStats::default(),
         outbox: Vec::new(),
@@ -410,6 +415,7 @@ struct Ctx {
     shared: Arc<Shared>,
     gcs: Gcs,
     give_up: Option<Duration>,
+    silence: Option<Duration>,
     framer: Framer,
     stats: SourceStats,
     outbox: Vec<MavMessage>,
@@ -759,19 +765,22 @@ impl Ctx {
                     ) =>
                 {
                     let quiet = last_data.elapsed();
-                    if !silent && quiet >= SILENCE {
+                    let Some(limit) = self.silence else {
+                        continue;
+                    };
+                    if !silent && quiet >= limit {
                         silent = true;
                         if !self.emit(Event::Gap {
-                            reason: format!("no data from {peer} for {} s", secs(SILENCE)),
+                            reason: format!("no data from {peer} for {} s", secs(limit)),
                         }) {
                             break End::Stopped;
                         }
                     }
                     if let Some(g) = self.give_up {
-                        if quiet >= SILENCE + g {
+                        if quiet >= limit + g {
                             break End::Dropped {
                                 reason: format!("no data from {peer} for {} s", secs(quiet)),
-                                since: last_data + SILENCE,
+                                since: last_data + limit,
                                 marked: true,
                             };
                         }
@@ -896,12 +905,15 @@ impl Ctx {
                     }
                 }
             }
-            let quiet_since = last_data.map(|t| t + SILENCE);
+            let quiet_since = last_data.zip(self.silence).map(|(t, s)| t + s);
             if up && quiet_since.is_some_and(|t| Instant::now() >= t) {
                 up = false;
                 let from = peer.map_or_else(String::new, |p| p.to_string());
                 if !self.emit(Event::Gap {
-                    reason: format!("no datagram from {from} for {} s", secs(SILENCE)),
+                    reason: format!(
+                        "no datagram from {from} for {} s",
+                        secs(self.silence.unwrap_or_default())
+                    ),
                 }) {
                     return;
                 }
