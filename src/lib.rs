@@ -16,6 +16,7 @@ pub mod rules;
 pub mod telemetry;
 pub mod text;
 pub mod tui;
+pub mod watch;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -1,7 +1,7 @@
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use radd::ingest::{self, OpenOptions};
 use radd::output::{self, Format};
@@ -34,6 +34,9 @@ enum Command {
     Eval(EvalArgs),
     /// Serve a recorded flight (.tlog) as a live MAVLink stream, e.g. for `radd tail`.
     Replay(ReplayArgs),
+    /// Run headless on a live link (the companion-computer daemon): alerts go out as
+    /// STATUSTEXT, to a command and to a JSON-lines file (exit 1 when one was raised).
+    Watch(WatchArgs),
     /// Work with rules files.
     #[command(subcommand)]
     Rules(RulesCommand),
@@ -82,6 +85,36 @@ struct MineArgs {
     /// Comma-separated fields to mine (default: the mission-independent set).
     #[arg(long, value_delimiter = ',')]
     fields: Option<Vec<String>>,
+}
+
+#[derive(clap::Args)]
+struct WatchArgs {
+    #[command(flatten)]
+    src: SourceArgs,
+    #[command(flatten)]
+    judge: JudgeArgs,
+    /// Settings from a TOML file (keys as the flags, with `_`: on_alert, alerts_log, …);
+    /// flags given on the command line win.
+    #[arg(long, value_name = "FILE")]
+    config: Option<std::path::PathBuf>,
+    /// Where alerts go besides stdout: `statustext` sends them back over the link.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    notify: Vec<radd::watch::Notify>,
+    /// System id of radd's STATUSTEXT (the vehicle's SYSID_THISMAV).
+    #[arg(long, default_value_t = radd::watch::DEFAULT_SYSID)]
+    sysid: u8,
+    /// Component id of radd's STATUSTEXT (191: MAV_COMP_ID_ONBOARD_COMPUTER).
+    #[arg(long, default_value_t = radd::watch::DEFAULT_COMPID)]
+    compid: u8,
+    /// Run `sh -c CMD` on each alert raised and cleared, the alert as JSON on stdin.
+    #[arg(long, value_name = "CMD")]
+    on_alert: Option<String>,
+    /// Kill the --on-alert command after this many seconds.
+    #[arg(long, value_name = "SECS", default_value_t = radd::watch::DEFAULT_HOOK_TIMEOUT.as_secs_f64())]
+    on_alert_timeout: f64,
+    /// Append each alert as a JSON line to FILE.
+    #[arg(long, value_name = "FILE")]
+    alerts_log: Option<std::path::PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -309,7 +342,8 @@ const EXIT_ERROR: u8 = 2;
 const EXIT_ALERT: u8 = 1;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     if let Err(e) = ctrlc::set_handler(radd::request_stop) {
         eprintln!("radd: cannot catch Ctrl-C: {e}");
     }
@@ -319,6 +353,10 @@ fn main() -> ExitCode {
         Command::Tail(args) => cmd_view(args, radd::tui::Mode::Live),
         Command::Demo(args) => cmd_demo(args),
         Command::Replay(args) => cmd_replay(args),
+        Command::Watch(args) => match matches.subcommand_matches("watch") {
+            Some(m) => cmd_watch(args, m),
+            None => Err(anyhow::anyhow!("internal: no arguments for watch")),
+        },
         Command::Check(args) => cmd_check(args),
         Command::Eval(args) => cmd_eval(args),
         Command::Rules(RulesCommand::Lint { files }) => cmd_rules_lint(&files),
@@ -446,6 +484,138 @@ fn cmd_check(args: CheckArgs) -> anyhow::Result<ExitCode> {
         emit_alert(&mut out, &open, "open")?;
     }
     out.flush()?;
+    summary(&stream);
+    if stream.rows() == 0 {
+        return Ok(ExitCode::from(EXIT_ERROR));
+    }
+    Ok(if raised {
+        ExitCode::from(EXIT_ALERT)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Fills every setting not given on the command line from `--config`.
+fn apply_watch_config(args: &mut WatchArgs, m: &clap::ArgMatches) -> anyhow::Result<()> {
+    let Some(path) = &args.config else {
+        return Ok(());
+    };
+    let cfg = radd::watch::WatchConfig::load(path)?;
+    let from_file = |id: &str| m.value_source(id) != Some(clap::parser::ValueSource::CommandLine);
+    let bad = |key: &str, e: String| anyhow::anyhow!("{}: {key}: {e}", path.display());
+    macro_rules! take {
+        ($key:literal, $field:expr, $value:expr) => {
+            if from_file($key) {
+                if let Some(v) = $value {
+                    $field = v;
+                }
+            }
+        };
+    }
+    take!("notify", args.notify, cfg.notify);
+    take!("sysid", args.sysid, cfg.sysid);
+    take!("compid", args.compid, cfg.compid);
+    take!("on_alert", args.on_alert, cfg.on_alert.map(Some));
+    take!(
+        "on_alert_timeout",
+        args.on_alert_timeout,
+        cfg.on_alert_timeout
+    );
+    take!("alerts_log", args.alerts_log, cfg.alerts_log.map(Some));
+    take!("rules", args.judge.rules, cfg.rules);
+    take!("model", args.judge.model, cfg.model.map(Some));
+    take!("window", args.judge.window, cfg.window);
+    take!("threshold", args.judge.threshold, cfg.threshold);
+    take!("hysteresis", args.judge.hysteresis, cfg.hysteresis);
+    take!("no_request", args.src.no_request, cfg.no_request);
+    let rate = cfg
+        .rate
+        .map(|r| parse_rate(&r.to_string()).map_err(|e| bad("rate", e)));
+    take!("rate", args.src.rate, rate.transpose()?);
+    let reconnect = cfg
+        .reconnect_for
+        .map(|r| parse_reconnect_for(&r.as_arg()).map_err(|e| bad("reconnect_for", e)));
+    take!(
+        "reconnect_for",
+        args.src.reconnect_for,
+        reconnect.transpose()?
+    );
+    Ok(())
+}
+
+fn cmd_watch(mut args: WatchArgs, m: &clap::ArgMatches) -> anyhow::Result<ExitCode> {
+    use radd::watch::{AlertEvent, AlertsLog, CommandHook, Notifiers, Notify, StatusText};
+    apply_watch_config(&mut args, m)?;
+    let t = args.on_alert_timeout;
+    anyhow::ensure!(
+        t.is_finite() && t > 0.0 && t <= 86_400.0,
+        "--on-alert-timeout must be above 0 and at most 86400 seconds, not {t}"
+    );
+    let cfg = args.judge.engine_config()?;
+    let mut engine = radd::engine::Engine::new(&cfg)?;
+    let mut notifiers = Notifiers::default();
+    if let Some(path) = &args.alerts_log {
+        notifiers.alerts_log = Some(AlertsLog::open(path)?);
+    }
+    let mut stream = open_stream(&args.src)?;
+    if args.notify.contains(&Notify::Statustext) {
+        let link = stream.link().ok_or_else(|| {
+            anyhow::anyhow!(
+                "--notify statustext needs a live link (tcp:, udpin:, …), not a file: {}",
+                stream.describe()
+            )
+        })?;
+        notifiers.statustext = Some(StatusText::new(link, args.sysid, args.compid));
+    }
+    if let Some(cmd) = &args.on_alert {
+        notifiers.hook = Some(CommandHook::start(
+            cmd.clone(),
+            std::time::Duration::from_secs_f64(t),
+            |e| eprintln!("radd: {e}"),
+        )?);
+    }
+    let mut out = io::stdout().lock();
+    let mut raised = false;
+    let mut last_recv = f64::NAN;
+    for item in stream.by_ref() {
+        if radd::stop_requested() {
+            break;
+        }
+        let Item::Row(row) = item else {
+            report(&item);
+            continue;
+        };
+        let (judged, change) = engine.step(*row);
+        last_recv = judged.row.recv_t;
+        let (alert, state) = match &change {
+            Some(radd::decide::Change::Raised(a)) => (a, "raised"),
+            Some(radd::decide::Change::Cleared(a)) => (a, "cleared"),
+            None => continue,
+        };
+        raised |= state == "raised";
+        let ev = AlertEvent {
+            alert,
+            state,
+            recv_t: judged.row.recv_t,
+            wall_t: radd::watch::wall_now(),
+        };
+        notifiers.notify(&ev, |e| eprintln!("radd: {e}"));
+        writeln!(out, "{}", output::alert_line(alert, state))?;
+        out.flush()?;
+    }
+    if let Some(open) = engine.finish() {
+        let ev = AlertEvent {
+            alert: &open,
+            state: "open",
+            recv_t: last_recv,
+            wall_t: radd::watch::wall_now(),
+        };
+        notifiers.notify(&ev, |e| eprintln!("radd: {e}"));
+        writeln!(out, "{}", output::alert_line(&open, "open"))?;
+    }
+    out.flush()?;
+    // Waits for queued hooks (each within its timeout) before the summary.
+    drop(notifiers);
     summary(&stream);
     if stream.rows() == 0 {
         return Ok(ExitCode::from(EXIT_ERROR));
