@@ -607,6 +607,21 @@ mod tests {
     }
 
     #[test]
+    fn the_example_config_parses() {
+        let cfg = WatchConfig::parse(include_str!("../examples/watch.toml")).unwrap();
+        assert_eq!(cfg.notify, Some(vec![Notify::Statustext]));
+        assert_eq!(
+            (cfg.sysid, cfg.compid),
+            (Some(DEFAULT_SYSID), Some(DEFAULT_COMPID))
+        );
+        assert_eq!(cfg.on_alert_timeout, Some(10.0));
+        assert_eq!(
+            cfg.reconnect_for,
+            Some(ReconnectFor::Word("forever".into()))
+        );
+    }
+
+    #[test]
     fn a_hook_gets_the_json_and_a_hanging_one_is_killed() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("out");
