@@ -117,11 +117,9 @@ fn wait_until(limit: Duration, what: &str, mut cond: impl FnMut() -> bool) {
 /// pymavlink server, which is also the ground station reading what comes back, as a
 /// router forwards it) serves the link; `radd watch` is a TCP client on it and answers
 /// on the same connection.
-#[test]
-fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
-    if !pymavlink_available() {
-        return;
-    }
+/// Runs `radd watch tcp:… --notify statustext --alerts-log …` on the fault flight served by
+/// pymavlink at 10×; returns the alerts radd logged and what the ground station received.
+fn watch_with_a_ground_station(extra: &[&str]) -> (Vec<Value>, Vec<Value>) {
     let dir = tempfile::tempdir().unwrap();
     let recv = dir.path().join("received.jsonl");
     let alerts = dir.path().join("alerts.jsonl");
@@ -142,19 +140,35 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
             .args(["--notify", "statustext", "--reconnect-for", "1"])
             .arg("--alerts-log")
             .arg(&alerts)
+            .args(extra)
             .stderr(std::fs::File::create(&err).unwrap()),
     );
-    assert_eq!(gcs.line().split_whitespace().next(), Some("sent"));
+    // radd first: if it fails at once, the server would wait for it for ever.
     let status = watch.wait(Duration::from_secs(40));
     let stderr = std::fs::read_to_string(&err).unwrap();
     assert_eq!(status.code(), Some(1), "an alert was raised: {stderr}");
-
-    let logged = json_lines(&alerts);
-    let raised: Vec<&Value> = logged.iter().filter(|a| a["state"] == "raised").collect();
-    assert!(!raised.is_empty(), "no alert raised: {logged:?}\n{stderr}");
+    assert_eq!(gcs.line().split_whitespace().next(), Some("sent"));
     let said = json_lines(&recv);
     assert!(said.iter().all(|m| m["type"] != "BAD_DATA"), "{said:?}");
-    let texts: Vec<&Value> = said.iter().filter(|m| m["type"] == "STATUSTEXT").collect();
+    let texts = said
+        .into_iter()
+        .filter(|m| m["type"] == "STATUSTEXT")
+        .collect();
+    (json_lines(&alerts), texts)
+}
+
+/// The ground-station topology of a companion computer: the vehicle's side (here the
+/// pymavlink server, which is also the ground station reading what comes back, as a
+/// router forwards it) serves the link; `radd watch` is a TCP client on it and answers
+/// on the same connection.
+#[test]
+fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
+    if !pymavlink_available() {
+        return;
+    }
+    let (logged, texts) = watch_with_a_ground_station(&[]);
+    let raised: Vec<&Value> = logged.iter().filter(|a| a["state"] == "raised").collect();
+    assert!(!raised.is_empty(), "no alert raised: {logged:?}");
     for alert in &logged {
         let start = alert["start"].as_f64().unwrap();
         assert!(
@@ -195,6 +209,78 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
         assert_eq!(got["fields"]["id"], 0, "a single chunk is shown at once");
     }
     assert_eq!(texts.len(), logged.len(), "one STATUSTEXT per alert");
+}
+
+/// A rules file with a long rule id: the text no longer fits one STATUSTEXT and goes out
+/// in chunks that pymavlink's parser takes, sharing a non-zero id per message, with the
+/// ids radd was given.
+#[test]
+fn a_long_alert_text_reaches_the_ground_station_in_chunks() {
+    if !pymavlink_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let rules = dir.path().join("long.toml");
+    let id = "on-mission.throttle-outside-what-the-normal-flights-of-this-airframe-used";
+    // The shipped on-mission.throttle rule, renamed.
+    std::fs::write(
+        &rules,
+        format!(
+            "[[rule]]\nid = \"{id}\"\nscope = \"ON MISSION\"\nfield = \"throttle\"\n\
+             min = 25.92\nmax = 49.58\nseverity = \"warning\"\n\
+             domain = {{ by = \"the watch test\", why = \"a long id\" }}\n"
+        ),
+    )
+    .unwrap();
+    let (logged, texts) = watch_with_a_ground_station(&[
+        "--rules",
+        rules.to_str().unwrap(),
+        "--sysid",
+        "7",
+        "--compid",
+        "25",
+    ]);
+    assert!(!logged.is_empty());
+    let mut ids = Vec::new();
+    for alert in &logged {
+        let text = alert["text"].as_str().unwrap();
+        assert!(text.contains(id), "{text:?}");
+        assert!(text.len() > 50, "{text:?}");
+        // This alert's chunks: the first one starts the text.
+        let first = texts
+            .iter()
+            .position(|m| {
+                text.starts_with(m["fields"]["text"].as_str().unwrap())
+                    && m["fields"]["chunk_seq"] == 0
+            })
+            .unwrap_or_else(|| panic!("no first chunk of {text:?}: {texts:?}"));
+        let msg_id = texts[first]["fields"]["id"].as_u64().unwrap();
+        assert_ne!(msg_id, 0, "a chunked text has a non-zero id");
+        let chunks: Vec<&Value> = texts
+            .iter()
+            .filter(|m| m["fields"]["id"] == msg_id)
+            .collect();
+        let seqs: Vec<u64> = chunks
+            .iter()
+            .map(|m| m["fields"]["chunk_seq"].as_u64().unwrap())
+            .collect();
+        assert_eq!(seqs, (0..chunks.len() as u64).collect::<Vec<_>>());
+        let joined: String = chunks
+            .iter()
+            .map(|m| m["fields"]["text"].as_str().unwrap())
+            .collect();
+        assert_eq!(joined, text);
+        for m in &chunks {
+            assert_eq!(
+                (m["sysid"].as_u64(), m["compid"].as_u64()),
+                (Some(7), Some(25))
+            );
+        }
+        ids.push(msg_id);
+    }
+    let mut distinct = ids.clone();
+    distinct.dedup();
+    assert_eq!(distinct, ids, "each message its own id: {ids:?}");
 }
 
 /// Whether any process of `group` is still alive (zombies count as gone).
