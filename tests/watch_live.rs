@@ -176,9 +176,7 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
             "an alert at {start} s, before the motor failed"
         );
         let text = alert["text"].as_str().unwrap();
-        let got = texts
-            .iter()
-            .find(|m| m["fields"]["text"] == text)
+        let got = received(&texts, text)
             .unwrap_or_else(|| panic!("the ground station never got {text:?}: {texts:?}"));
         let latency = got["time"].as_f64().unwrap() - alert["wall_t"].as_f64().unwrap();
         assert!(
@@ -193,7 +191,6 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
         );
         let phase = alert["phases"][0].as_str().unwrap();
         assert!(text.contains(phase), "{text:?} lacks {phase}");
-        assert!(text.len() <= 50, "{text:?}");
         let (severity, word) = match alert["state"].as_str().unwrap() {
             "raised" => (4, "radd: ALERT "),
             "cleared" => (6, "radd: clear "),
@@ -206,9 +203,48 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
             (Some(1), Some(191))
         );
         assert_eq!(got["version"], 2);
-        assert_eq!(got["fields"]["id"], 0, "a single chunk is shown at once");
+        let single = text.len() <= 50;
+        assert_eq!(
+            got["fields"]["id"] == 0,
+            single,
+            "only a text over 50 characters is chunked"
+        );
     }
-    assert_eq!(texts.len(), logged.len(), "one STATUSTEXT per alert");
+    let messages: usize = logged
+        .iter()
+        .map(|a| a["text"].as_str().unwrap().len().div_ceil(50))
+        .sum();
+    assert_eq!(
+        texts.len(),
+        messages,
+        "one STATUSTEXT per alert, or its chunks"
+    );
+}
+
+/// The last STATUSTEXT that completes `text`: one message with id 0, or the chunks of one
+/// non-zero id joined in chunk order.
+fn received<'a>(texts: &'a [Value], text: &str) -> Option<&'a Value> {
+    if let Some(m) = texts
+        .iter()
+        .find(|m| m["fields"]["text"] == text && m["fields"]["id"] == 0)
+    {
+        return Some(m);
+    }
+    let first = texts.iter().find(|m| {
+        m["fields"]["id"] != 0
+            && m["fields"]["chunk_seq"] == 0
+            && text.starts_with(m["fields"]["text"].as_str().unwrap_or("\u{0}"))
+    })?;
+    let mut chunks: Vec<&Value> = texts
+        .iter()
+        .filter(|m| m["fields"]["id"] == first["fields"]["id"])
+        .collect();
+    chunks.sort_by_key(|m| m["fields"]["chunk_seq"].as_u64());
+    let joined: String = chunks
+        .iter()
+        .filter_map(|m| m["fields"]["text"].as_str())
+        .collect();
+    (joined.trim_end_matches('\0') == text).then(|| *chunks.last().unwrap_or(&first))
 }
 
 /// A rules file with a long rule id: the text no longer fits one STATUSTEXT and goes out
