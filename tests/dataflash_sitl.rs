@@ -9,7 +9,7 @@
 //! - throttle: 95 % within 2 percentage points, every row within 10;
 //! - EKF velocity test ratio: within 0.02 (it is logged in 0.01 steps).
 //!
-//! Measured (notes/dataflash.md): normal_01 max 0.017 rad, 0.11 m, 2.1 %;
+//! Measured (README, "DataFlash logs"): normal_01 max 0.017 rad, 0.11 m, 2.1 %;
 //! motor_failure_crash_01 max 0.089 rad (the tumble), 0.50 m, 6.8 %.
 //!
 //! Phases: same sequence, each boundary within 2 s.

@@ -97,7 +97,7 @@ fn leave_one_flight_out_flags_at_most_one_percent() {
 /// Parameter sweep for the notes, not a check:
 /// `RADD_SWEEP=0.5,0.75:1:3:100 cargo test --test rules_mining sweep -- --ignored --nocapture`.
 #[test]
-#[ignore = "measurement helper for notes/rules.md"]
+#[ignore = "measurement helper for the README's rules figures"]
 fn sweep() {
     let spec = std::env::var("RADD_SWEEP").unwrap_or_else(|_| "0.25,0.5,0.75,1.0".into());
     let flights = normals();
@@ -364,7 +364,7 @@ fn domain_rules_are_quiet_on_normal_flights() {
 /// Detection table for the notes, not a check:
 /// `cargo test --test rules_mining report -- --ignored --nocapture`.
 #[test]
-#[ignore = "measurement helper for notes/rules.md"]
+#[ignore = "measurement helper for the README's rules figures"]
 fn report() {
     let builtin = RuleSet::builtin();
     let mined = RuleSet::from_toml_str("copter.toml", radd::rules::BUILTIN_COPTER).unwrap();
