@@ -80,12 +80,18 @@ impl FaultWindow {
 
 /// Reads and checks a manifest; errors name the manifest, and the entry and what is wrong.
 pub fn load_manifest(path: &Path) -> anyhow::Result<(Manifest, PathBuf)> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    let manifest: Manifest = toml::from_str(&text).map_err(|e| {
+    let text = crate::files::read_capped(path, crate::files::MAX_CONFIG_BYTES, "a manifest")
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    parse_manifest(&text, path)
+}
+
+/// Parses and checks a manifest's text; `path` names it in errors and its directory is
+/// where the flight files are looked for.
+pub fn parse_manifest(text: &str, path: &Path) -> anyhow::Result<(Manifest, PathBuf)> {
+    let manifest: Manifest = toml::from_str(text).map_err(|e| {
         let at = e
             .span()
-            .map(|s| line_col(&text, s.start))
+            .map(|s| line_col(text, s.start))
             .map(|(l, c)| format!("line {l}, column {c}: "))
             .unwrap_or_default();
         anyhow::anyhow!("{}: {at}{}", path.display(), e.message())

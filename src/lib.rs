@@ -7,6 +7,7 @@ pub mod decide;
 pub mod engine;
 pub mod ensemble;
 pub mod eval;
+pub mod files;
 pub mod ingest;
 pub mod output;
 pub mod phase;

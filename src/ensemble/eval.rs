@@ -41,8 +41,8 @@ impl FaultLabel {
 }
 
 pub fn load_labels(path: &Path) -> anyhow::Result<Labels> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let text = crate::files::read_capped(path, crate::files::MAX_CONFIG_BYTES, "a labels file")
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 

@@ -491,7 +491,8 @@ impl Model {
     }
 
     pub fn load(path: &Path) -> Result<Model, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        let text = crate::files::read_capped(path, crate::files::MAX_MODEL_BYTES, "a model file")
+            .map_err(|source| ModelError::Io {
             path: path.to_path_buf(),
             source,
         })?;

@@ -101,9 +101,10 @@ enum Column {
     Ignored,
 }
 
-pub struct CsvSource {
+/// Reads the CSV from any reader; a file is [`CsvSource`].
+pub struct CsvReader<R> {
     origin: String,
-    reader: csv::Reader<BoundedLines<File>>,
+    reader: csv::Reader<BoundedLines<R>>,
     dropped: Arc<Mutex<Vec<(u64, usize)>>>,
     columns: Vec<Column>,
     header_problem: Option<Problem>,
@@ -116,17 +117,26 @@ pub struct CsvSource {
     pending: VecDeque<Event>,
 }
 
-impl CsvSource {
+pub type CsvSource = CsvReader<File>;
+
+impl CsvReader<File> {
     pub fn open(path: &Path) -> io::Result<CsvSource> {
         let origin = crate::text::sanitize(&path.display().to_string());
         let file = File::open(path)?;
+        CsvReader::new(origin, file)
+    }
+}
+
+impl<R: Read> CsvReader<R> {
+    /// Reads the header from `input`; `origin` names the input in problems.
+    pub fn new(origin: String, input: R) -> io::Result<CsvReader<R>> {
         let dropped = Arc::new(Mutex::new(Vec::new()));
         let mut reader = csv::ReaderBuilder::new()
             .flexible(true)
             .trim(csv::Trim::All)
             .buffer_capacity(64 * 1024)
             .from_reader(BoundedLines {
-                inner: BufReader::with_capacity(64 * 1024, file),
+                inner: BufReader::with_capacity(64 * 1024, input),
                 max: MAX_RECORD_BYTES,
                 line: 0,
                 pending: Vec::new(),
@@ -174,7 +184,7 @@ impl CsvSource {
             at: Location::Line(1),
             what: format!("columns radd does not use: {}", ignored.join(", ")),
         });
-        Ok(CsvSource {
+        Ok(CsvReader {
             origin,
             reader,
             dropped,
@@ -305,7 +315,7 @@ impl CsvSource {
     }
 }
 
-impl Source for CsvSource {
+impl<R: Read + Send> Source for CsvReader<R> {
     fn next_event(&mut self) -> Option<Event> {
         if let Some(p) = self.header_problem.take() {
             return Some(Event::Problem(p));

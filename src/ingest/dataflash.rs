@@ -611,8 +611,11 @@ impl<R: Read> DataFlashReader<R> {
                     let ev = self.problem(at, format!("FMT for {name} (type {new_ty}) has format \"{format}\" with a type radd does not know; its records are skipped undecoded"));
                     self.pending.push_back(ev);
                 }
-                if f.len < HEADER_LEN {
-                    let ev = self.problem(at, format!("FMT for {name} (type {new_ty}) declares an impossible length {declared}; ignored"));
+                // The length byte caps a record at 255 bytes; a format that needs more
+                // (e.g. 16 `Z` columns) can only be a corrupt FMT, and reading it would
+                // wait for a record that can never be buffered.
+                if f.len < HEADER_LEN || f.len > MAX_RECORD {
+                    let ev = self.problem(at, format!("FMT for {name} (type {new_ty}) declares an impossible length {} (a record is 3 to {MAX_RECORD} bytes); ignored", f.len));
                     self.pending.push_back(ev);
                     return;
                 }

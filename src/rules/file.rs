@@ -245,10 +245,11 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<Rule>, RuleFileError> {
 /// Reads one rules file.
 pub fn parse_file(path: &Path) -> Result<Vec<Rule>, RuleFileError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| RuleFileError::Io {
-        file: name.clone(),
-        source,
-    })?;
+    let text = crate::files::read_capped(path, crate::files::MAX_CONFIG_BYTES, "a rules file")
+        .map_err(|source| RuleFileError::Io {
+            file: name.clone(),
+            source,
+        })?;
     parse(&name, &text)
 }
 

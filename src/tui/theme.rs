@@ -184,7 +184,7 @@ impl Theme {
         }
         let path = Path::new(spec);
         if path.extension().is_some() || path.components().count() > 1 {
-            let text = std::fs::read_to_string(path)
+            let text = crate::files::read_capped(path, crate::files::MAX_CONFIG_BYTES, "a theme")
                 .map_err(|e| format!("theme {}: {e}", path.display()))?;
             return Theme::parse(&path.display().to_string(), &text);
         }
@@ -299,7 +299,17 @@ pub fn configured(flag: Option<&str>) -> Result<Theme, String> {
         .map(std::path::PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".config")));
     if let Some(path) = dir.map(|d| d.join("radd/tui.toml")) {
-        if let Ok(text) = std::fs::read_to_string(&path) {
+        // No config file is the usual case; one that cannot be read is an error to show.
+        let text = match crate::files::read_capped(
+            &path,
+            crate::files::MAX_CONFIG_BYTES,
+            "the TUI config",
+        ) {
+            Ok(text) => Some(text),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(format!("{}: {e}", path.display())),
+        };
+        if let Some(text) = text {
             #[derive(Deserialize)]
             struct Config {
                 theme: Option<String>,
