@@ -333,7 +333,8 @@ fn main() -> ExitCode {
                     return ExitCode::SUCCESS;
                 }
             }
-            eprintln!("radd: {e:#}");
+            // Errors quote file paths and file contents: nothing may reach the terminal raw.
+            eprintln!("radd: {}", radd::text::sanitize_lines(&format!("{e:#}")));
             ExitCode::from(EXIT_ERROR)
         }
     }
@@ -358,9 +359,10 @@ fn open_stream(src: &SourceArgs) -> anyhow::Result<RowStream> {
 
 fn report(item: &Item) {
     match item {
-        Item::Problem(p) => eprintln!("radd: {p}"),
-        Item::Connected(peer) => eprintln!("radd: connected to {peer}"),
-        Item::Gap(reason) => eprintln!("radd: gap in the stream: {reason}"),
+        // Sources sanitise what they quote; this is the last line of defence on stderr.
+        Item::Problem(p) => eprintln!("radd: {}", radd::text::sanitize(&p.to_string())),
+        Item::Connected(peer) => eprintln!("radd: connected to {}", radd::text::sanitize(peer)),
+        Item::Gap(reason) => eprintln!("radd: gap in the stream: {}", radd::text::sanitize(reason)),
         Item::Row(_) => {}
     }
 }
@@ -612,10 +614,14 @@ fn cmd_rules_lint(files: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
     let mut bad = false;
     for f in files {
         match radd::rules::file::parse_file(f) {
-            Ok(rules) => eprintln!("{}: {} rules, ok", f.display(), rules.len()),
+            Ok(rules) => eprintln!(
+                "{}: {} rules, ok",
+                radd::text::sanitize(&f.display().to_string()),
+                rules.len()
+            ),
             Err(e) => {
                 bad = true;
-                eprintln!("{e}");
+                eprintln!("{}", radd::text::sanitize_lines(&e.to_string()));
             }
         }
     }
@@ -623,7 +629,7 @@ fn cmd_rules_lint(files: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
         // Ids must also be unique across the files checked together.
         if let Err(e) = radd::rules::RuleSet::load(files) {
             bad = true;
-            eprintln!("{e}");
+            eprintln!("{}", radd::text::sanitize_lines(&e.to_string()));
         }
     }
     Ok(if bad {

@@ -12,6 +12,13 @@ pub fn sanitize(raw: &str) -> String {
         .to_string()
 }
 
+/// [`sanitize`] for messages of several lines (error reports, rule diagnostics): each line
+/// is cleaned, the line breaks are kept. For text built from file paths and file contents
+/// that is printed as a whole, such as the error `main` reports last.
+pub fn sanitize_lines(raw: &str) -> String {
+    raw.split('\n').map(sanitize).collect::<Vec<_>>().join("\n")
+}
+
 /// Decodes a fixed-size, NUL-padded byte field (MAVLink `char[N]`, DataFlash `Z`/`N`
 /// strings) lossily and sanitises it.
 pub fn sanitize_bytes(raw: &[u8]) -> String {
@@ -30,6 +37,15 @@ mod tests {
         assert!(!clean.chars().any(|c| c.is_control()), "{clean:?}");
         assert!(clean.starts_with("PreArm: "));
         assert!(clean.contains("Gyro"));
+    }
+
+    #[test]
+    fn sanitize_lines_keeps_line_breaks_only() {
+        let evil = "a.toml:1:2: bad\x1b]0;x\x07\r\n  b\x1b[31m.toml: worse\t";
+        assert_eq!(
+            sanitize_lines(evil),
+            "a.toml:1:2: bad]0;x\n  b[31m.toml: worse"
+        );
     }
 
     #[test]
