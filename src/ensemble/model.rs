@@ -592,6 +592,14 @@ impl Model {
         if self.lof.k == 0 || self.optics.min_samples < 2 {
             return Err("LOF needs k ≥ 1 and OPTICS min_samples ≥ 2".into());
         }
+        // Training needs more points than neighbours; a file that says otherwise would
+        // also size the scorer's neighbour buffer from an unchecked number.
+        if self.k_query() >= n {
+            return Err(format!(
+                "LOF k {} and OPTICS min_samples {} need more than the {n} reference points",
+                self.lof.k, self.optics.min_samples
+            ));
+        }
         if self
             .reference
             .data
