@@ -11,7 +11,8 @@ use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
 use mavlink::{MavHeader, MavlinkVersion};
 
 /// ESC-based CSI (clear screen), OSC (set the window title, ended by BEL), a C1 CSI
-/// (U+009B), a carriage return and a line break.
+/// (U+009B), a carriage return and a line break; and a byte that is not UTF-8 before the
+/// last word, which must not hide the message.
 const EVIL_TEXT: &str = "PreArm: \x1b[2J\x1b]0;pwned\x07\u{9b}31mBAD\r\nEVIL";
 const EVIL_NAME: &str = "evil\x1b[31m\x07\u{9b}2J.tlog";
 
@@ -52,7 +53,9 @@ fn evil_flight(dir: &Path) -> PathBuf {
     let at = starts[starts.len() / 2];
     let stamp = &clean[at..at + 8];
     let mut text = [0u8; 50];
-    text[..EVIL_TEXT.len()].copy_from_slice(EVIL_TEXT.as_bytes());
+    let mut raw = EVIL_TEXT.as_bytes().to_vec();
+    raw.insert(raw.len() - 4, 0xFF);
+    text[..raw.len()].copy_from_slice(&raw);
     let msg = MavMessage::STATUSTEXT(apm::STATUSTEXT_DATA {
         severity: apm::MavSeverity::MAV_SEVERITY_CRITICAL,
         text: text.into(),

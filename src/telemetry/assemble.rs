@@ -403,7 +403,8 @@ impl Assembler {
             MavMessage::STATUSTEXT(st) if from_vehicle => {
                 out.push(Sample::Text {
                     severity: st.severity as u8,
-                    text: crate::text::sanitize(st.text.to_str().unwrap_or_default()),
+                    // Lossy: one bad byte must not hide the rest of what the vehicle said.
+                    text: crate::text::sanitize_bytes(&st.text[..]),
                 });
             }
             MavMessage::COMMAND_LONG(c) if !from_vehicle || self.vehicle.sysid.is_none() => {
