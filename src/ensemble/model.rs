@@ -482,7 +482,8 @@ impl Model {
     }
 
     pub fn load(path: &Path) -> Result<Model, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        let text = crate::files::read_capped(path, crate::files::MAX_MODEL_BYTES, "a model file")
+            .map_err(|source| ModelError::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -586,6 +587,14 @@ impl Model {
         }
         if self.lof.k == 0 || self.optics.min_samples < 2 {
             return Err("LOF needs k ≥ 1 and OPTICS min_samples ≥ 2".into());
+        }
+        // Training needs more points than neighbours; a file that says otherwise would
+        // also size the scorer's neighbour buffer from an unchecked number.
+        if self.k_query() >= n {
+            return Err(format!(
+                "LOF k {} and OPTICS min_samples {} need more than the {n} reference points",
+                self.lof.k, self.optics.min_samples
+            ));
         }
         if self
             .reference
