@@ -2,6 +2,10 @@
 //! radd's `serial:` link on the other. Skipped without python3/pymavlink, except under
 //! `CI=true`, where that fails.
 
+mod common;
+
+use common::pymavlink_available;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -9,24 +13,6 @@ use std::time::{Duration, Instant};
 use radd::ingest::live::{self, LinkOptions};
 use radd::ingest::{Event, OpenOptions, Source};
 use serde_json::Value;
-
-fn pymavlink_available() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import pymavlink"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!(
-                "python3 with pymavlink is needed for the serial-link test (.ci/run installs it)"
-            );
-        }
-        eprintln!("skipped: python3 with pymavlink is not available");
-    }
-    ok
-}
 
 #[test]
 fn a_serial_vehicle_is_read_and_answered() {

@@ -3,6 +3,10 @@
 //!
 //! Skipped when python3 or pymavlink is missing, except under `CI=true`, where that fails.
 
+mod common;
+
+use common::pymavlink_available;
+
 use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
@@ -17,22 +21,6 @@ const FAULT_START_S: f64 = 78.394;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn pymavlink_available() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import pymavlink"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!("python3 with pymavlink is needed for the watch tests (.ci/run installs it)");
-        }
-        eprintln!("skipped: python3 with pymavlink is not available");
-    }
-    ok
 }
 
 fn free_port() -> u16 {

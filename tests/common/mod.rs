@@ -83,3 +83,24 @@ pub fn messages_of(path: &Path) -> Vec<ingest::TimedMessage> {
     }
     out
 }
+
+/// Whether python3 with pymavlink (the peer nobody here wrote) can run. Tests that need it
+/// skip without it, except under `CI=true`, where `.ci/run` installs it and a missing one
+/// is a failure.
+pub fn pymavlink_available() -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", "import pymavlink"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        assert_ne!(
+            std::env::var("CI").as_deref(),
+            Ok("true"),
+            "python3 with pymavlink is needed (.ci/run installs it)"
+        );
+        eprintln!("skipped: python3 with pymavlink is not available");
+    }
+    ok
+}
