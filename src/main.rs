@@ -470,15 +470,7 @@ fn cmd_check(args: CheckArgs) -> anyhow::Result<ExitCode> {
             }
         }
     };
-    for item in stream.by_ref() {
-        if radd::stop_requested() {
-            break;
-        }
-        let Item::Row(row) = item else {
-            report(&item);
-            continue;
-        };
-        let (judged, change) = engine.step(*row);
+    judge_stream(&mut stream, &mut engine, |judged, change| {
         if !args.alerts_only {
             match args.format {
                 CheckFormat::Jsonl => output::write_jsonl(&mut out, &output::judged_json(&judged))?,
@@ -497,20 +489,14 @@ fn cmd_check(args: CheckArgs) -> anyhow::Result<ExitCode> {
         if live {
             out.flush()?;
         }
-    }
+        Ok(())
+    })?;
     if let Some(open) = engine.finish() {
         emit_alert(&mut out, &open, "open")?;
     }
     out.flush()?;
     summary(&stream);
-    if stream.rows() == 0 {
-        return Ok(ExitCode::from(EXIT_ERROR));
-    }
-    Ok(if raised {
-        ExitCode::from(EXIT_ALERT)
-    } else {
-        ExitCode::SUCCESS
-    })
+    Ok(judged_exit_code(stream.rows(), raised))
 }
 
 /// Fills every setting not given on the command line from `--config`.
@@ -595,20 +581,12 @@ fn cmd_watch(mut args: WatchArgs, m: &clap::ArgMatches) -> anyhow::Result<ExitCo
     let mut out = io::stdout().lock();
     let mut raised = false;
     let mut last_recv = f64::NAN;
-    for item in stream.by_ref() {
-        if radd::stop_requested() {
-            break;
-        }
-        let Item::Row(row) = item else {
-            report(&item);
-            continue;
-        };
-        let (judged, change) = engine.step(*row);
+    judge_stream(&mut stream, &mut engine, |judged, change| {
         last_recv = judged.row.recv_t;
         let (alert, state) = match &change {
             Some(radd::decide::Change::Raised(a)) => (a, "raised"),
             Some(radd::decide::Change::Cleared(a)) => (a, "cleared"),
-            None => continue,
+            None => return Ok(()),
         };
         raised |= state == "raised";
         let ev = AlertEvent {
@@ -620,7 +598,8 @@ fn cmd_watch(mut args: WatchArgs, m: &clap::ArgMatches) -> anyhow::Result<ExitCo
         notifiers.notify(&ev, |e| eprintln!("radd: {e}"));
         writeln!(out, "{}", output::alert_line(alert, state))?;
         out.flush()?;
-    }
+        Ok(())
+    })?;
     if let Some(open) = engine.finish() {
         let ev = AlertEvent {
             alert: &open,
@@ -635,14 +614,39 @@ fn cmd_watch(mut args: WatchArgs, m: &clap::ArgMatches) -> anyhow::Result<ExitCo
     // Waits for queued hooks (each within its timeout) before the summary.
     drop(notifiers);
     summary(&stream);
-    if stream.rows() == 0 {
-        return Ok(ExitCode::from(EXIT_ERROR));
+    Ok(judged_exit_code(stream.rows(), raised))
+}
+
+/// Judges every row of a stream, reporting what is not a row, until it ends or Ctrl-C:
+/// the loop `check` and `watch` share.
+fn judge_stream(
+    stream: &mut RowStream,
+    engine: &mut radd::engine::Engine,
+    mut on_row: impl FnMut(radd::decide::Judged, Option<radd::decide::Change>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    for item in stream.by_ref() {
+        if radd::stop_requested() {
+            break;
+        }
+        let Item::Row(row) = item else {
+            report(&item);
+            continue;
+        };
+        let (judged, change) = engine.step(*row);
+        on_row(judged, change)?;
     }
-    Ok(if raised {
+    Ok(())
+}
+
+/// 2 when nothing could be read, 1 when an alert was raised, else 0.
+fn judged_exit_code(rows: u64, raised: bool) -> ExitCode {
+    if rows == 0 {
+        ExitCode::from(EXIT_ERROR)
+    } else if raised {
         ExitCode::from(EXIT_ALERT)
     } else {
         ExitCode::SUCCESS
-    })
+    }
 }
 
 fn write_csv_line(out: &mut impl Write, fields: &[String]) -> io::Result<()> {
