@@ -255,19 +255,8 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
                 not_checked += 1;
                 continue;
             }
-            let rule = &rules[c.rule as usize];
-            if let Some((bound, distance, direction)) = rule.condition.test(x) {
-                out.violations.push(violation(
-                    rule,
-                    c.rule as usize,
-                    x,
-                    bound,
-                    distance,
-                    direction,
-                    None,
-                    true,
-                ));
-            }
+            out.violations
+                .extend(test_rule(rules, c.rule, x, None, true));
         }
     }
     for c in &phase.fields {
@@ -283,19 +272,8 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
                 && ((c.strict & LO_STRICT != 0 && x == c.lo)
                     || (c.strict & HI_STRICT != 0 && x == c.hi)));
         if broken {
-            let rule = &rules[c.rule as usize];
-            if let Some((bound, distance, direction)) = rule.condition.test(x) {
-                out.violations.push(violation(
-                    rule,
-                    c.rule as usize,
-                    x,
-                    bound,
-                    distance,
-                    direction,
-                    None,
-                    true,
-                ));
-            }
+            out.violations
+                .extend(test_rule(rules, c.rule, x, None, true));
         }
     }
     for c in &phase.others {
@@ -307,27 +285,38 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
             not_checked += 1;
             continue;
         };
-        let rule = &rules[c.rule as usize];
-        if let Some((bound, distance, direction)) = rule.condition.test(x) {
-            out.violations.push(violation(
-                rule,
-                c.rule as usize,
-                x,
-                bound,
-                distance,
-                direction,
-                request,
-                answered,
-            ));
-        }
+        out.violations
+            .extend(test_rule(rules, c.rule, x, request, answered));
     }
     out.not_checked = not_checked;
     out.checked = phase.plain.len() + phase.fields.len() + phase.others.len() - not_checked;
     out
 }
 
-#[allow(clippy::too_many_arguments)]
 #[cold]
+/// The violation of rule `index` by value `x`, if the rule's condition fails on it.
+fn test_rule(
+    rules: &[Rule],
+    index: u32,
+    x: f64,
+    request: Option<&str>,
+    answered: bool,
+) -> Option<Violation> {
+    let rule = &rules[index as usize];
+    let (bound, distance, direction) = rule.condition.test(x)?;
+    Some(violation(
+        rule,
+        index as usize,
+        x,
+        bound,
+        distance,
+        direction,
+        request,
+        answered,
+    ))
+}
+
+#[allow(clippy::too_many_arguments)]
 fn violation(
     rule: &Rule,
     index: usize,
