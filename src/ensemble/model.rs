@@ -7,7 +7,7 @@ use linfa_nn::distance::L2Dist;
 use linfa_nn::{KdTree, NearestNeighbour};
 use ndarray::{Array2, ArrayView1};
 
-use super::neighbours::Columns;
+use super::neighbours::{Columns, Scratch};
 use rand::SeedableRng;
 use rand::seq::index::sample;
 use rand_xoshiro::Xoshiro256Plus;
@@ -358,6 +358,7 @@ impl Model {
 
     fn prepare(&mut self) {
         self.columns = Columns::new(&self.reference, |j| !self.scaler.is_ignored(j));
+        self.ocsvm.prepare();
     }
 
     /// Sets every detector's threshold to the `q` quantile of its scores on `flights`,
@@ -455,11 +456,11 @@ impl Model {
     pub fn scorer(&self) -> Scorer<'_> {
         Scorer {
             model: self,
-            acc: Vec::with_capacity(self.reference.len()),
             state: FeatureState::new(),
             raw: vec![0.0; self.features.len()],
             z: vec![0.0; self.features.len()],
             knn: Vec::with_capacity(self.k_query().min(self.reference.len())),
+            neighbours: Scratch::default(),
         }
     }
 
@@ -646,11 +647,11 @@ fn now_utc() -> String {
 /// previous row.
 pub struct Scorer<'m> {
     model: &'m Model,
-    acc: Vec<f64>,
     state: FeatureState,
     raw: Vec<f64>,
     z: Vec<f64>,
     knn: Vec<(usize, f64)>,
+    neighbours: Scratch,
 }
 
 impl Scorer<'_> {
@@ -705,7 +706,7 @@ impl Scorer<'_> {
             &self.z,
             m.k_query(),
             m.dbscan.n_core,
-            &mut self.acc,
+            &mut self.neighbours,
             &mut self.knn,
         );
         let q = Query {

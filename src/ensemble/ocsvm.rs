@@ -12,6 +12,7 @@ use rand_xoshiro::Xoshiro256Plus;
 use serde::{Deserialize, Serialize};
 
 use super::detector::{Detector, FitError, Points, Query, TrainSet};
+use super::neighbours::Columns;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -46,6 +47,9 @@ pub struct OcsvmDetector {
     pub coef: Vec<f64>,
     pub rho: f64,
     pub threshold: f64,
+    /// The support vectors laid out for scoring, rebuilt on load.
+    #[serde(skip)]
+    columns: Columns,
 }
 
 impl OcsvmDetector {
@@ -53,17 +57,17 @@ impl OcsvmDetector {
         // linfa's RBF kernel is exp(−‖a − b‖² / eps) with eps = 1 / gamma.
         let eps = 1.0 / self.gamma;
         let mut sum = 0.0;
-        for (i, &c) in self.coef.iter().enumerate() {
-            let d2: f64 = self
-                .support
-                .row(i)
-                .iter()
-                .zip(x)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum();
-            sum += (-d2 / eps).exp() * c;
-        }
+        self.columns.for_each_squared(x, |i, d2| {
+            if let Some(&c) = self.coef.get(i) {
+                sum += (-d2 / eps).exp() * c;
+            }
+        });
         self.rho - sum
+    }
+
+    /// Lays the support vectors out for scoring; needed after deserialising.
+    pub fn prepare(&mut self) {
+        self.columns = Columns::new(&self.support, |_| true);
     }
 
     /// Support vectors of one width and finite weights, as scoring expects.
@@ -108,14 +112,17 @@ impl OcsvmDetector {
             }
         }
         // Threshold 0 is the SVM's own boundary, until calibrated on held-back rows.
-        OcsvmDetector {
+        let mut detector = OcsvmDetector {
             gamma,
             rows: x.len(),
             support,
             coef,
             rho: svm.rho,
             threshold: 0.0,
-        }
+            columns: Columns::default(),
+        };
+        detector.prepare();
+        detector
     }
 }
 
