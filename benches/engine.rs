@@ -52,20 +52,28 @@ fn bench(c: &mut Criterion) {
     }
     let cfg = EngineConfig::default();
     let mut engine = Engine::new(&cfg).expect("engine");
-    let passes = 150;
-    // Rows reach the engine by value from the stream; copies are made before timing.
-    let copies: Vec<Vec<Row>> = (0..passes).map(|_| rows.clone()).collect();
-    let start = cpu_seconds();
-    for copy in copies {
-        for r in copy {
-            std::hint::black_box(engine.step(r));
+    // CPU time of several rounds: the machine is shared, and a round that another job
+    // slowed down says nothing about the code, so the median and best are reported.
+    let (rounds, passes) = (7, 50);
+    let mut rates = Vec::new();
+    for _ in 0..rounds {
+        // Rows reach the engine by value from the stream; copies are made before timing.
+        let copies: Vec<Vec<Row>> = (0..passes).map(|_| rows.clone()).collect();
+        let start = cpu_seconds();
+        for copy in copies {
+            for r in copy {
+                std::hint::black_box(engine.step(r));
+            }
         }
+        rates.push((passes * rows.len()) as f64 / (cpu_seconds() - start));
     }
-    let cpu = cpu_seconds() - start;
+    rates.sort_by(f64::total_cmp);
     eprintln!(
-        "engine: {} rows in {cpu:.2} s of CPU: {:.0} rows/s per core",
+        "engine: {} rows per round, {rounds} rounds: median {:.0} rows/s of CPU per core, best {:.0}, worst {:.0}",
         passes * rows.len(),
-        (passes * rows.len()) as f64 / cpu
+        rates[rounds / 2],
+        rates[rounds - 1],
+        rates[0]
     );
     let mut group = c.benchmark_group("engine");
     group.throughput(Throughput::Elements(rows.len() as u64));

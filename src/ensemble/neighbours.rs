@@ -153,8 +153,13 @@ impl Columns {
                     );
                 }
             }
-            out.sort_unstable_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-            out.truncate(k);
+            let by_distance =
+                |a: &(usize, f64), b: &(usize, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
+            if out.len() > k {
+                out.select_nth_unstable_by(k - 1, by_distance);
+                out.truncate(k);
+            }
+            out.sort_unstable_by(by_distance);
         }
         for o in out.iter_mut() {
             o.1 = o.1.sqrt();
