@@ -480,6 +480,265 @@ fn imu(
     emit("zgyro", gz as f64);
 }
 
+/// A MAVLink integer field from a number in its own unit: rounded, saturating at the
+/// type's range; NaN ("not known") becomes `unknown`.
+macro_rules! int {
+    ($raw:expr, $t:ty, $unknown:expr) => {
+        if $raw.is_nan() {
+            $unknown
+        } else {
+            $raw.round() as $t
+        }
+    };
+}
+
+/// Writes one of the values [`visit_mavlink`] reads, by the same key: the table read
+/// backwards, for serving a log that is not MAVLink as MAVLink (`radd replay` of a .bin).
+/// `raw` is in the message's own unit (the table's scale undone); integers are rounded.
+/// NaN writes the field's "not known" value: NaN in a float, the value MAVLink reserves
+/// for it where there is one (`eph`, the battery fields, the mission total — the ones the
+/// visitor skips), and 0 where MAVLink has none. False for a key the message lacks.
+pub fn set_mavlink(msg: &mut MavMessage, key: &str, raw: f64) -> bool {
+    use MavMessage as M;
+    let f = raw as f32;
+    match msg {
+        M::ATTITUDE(m) => match key {
+            "roll" => m.roll = f,
+            "pitch" => m.pitch = f,
+            "yaw" => m.yaw = f,
+            "rollspeed" => m.rollspeed = f,
+            "pitchspeed" => m.pitchspeed = f,
+            "yawspeed" => m.yawspeed = f,
+            _ => return false,
+        },
+        M::GLOBAL_POSITION_INT(m) => match key {
+            "lat" => m.lat = int!(raw, i32, 0),
+            "lon" => m.lon = int!(raw, i32, 0),
+            "alt" => m.alt = int!(raw, i32, 0),
+            "relative_alt" => m.relative_alt = int!(raw, i32, 0),
+            "vx" => m.vx = int!(raw, i16, 0),
+            "vy" => m.vy = int!(raw, i16, 0),
+            "vz" => m.vz = int!(raw, i16, 0),
+            _ => return false,
+        },
+        M::NAV_CONTROLLER_OUTPUT(m) => match key {
+            "nav_roll" => m.nav_roll = f,
+            "nav_pitch" => m.nav_pitch = f,
+            "nav_bearing" => m.nav_bearing = int!(raw, i16, 0),
+            "target_bearing" => m.target_bearing = int!(raw, i16, 0),
+            "wp_dist" => m.wp_dist = int!(raw, u16, 0),
+            "alt_error" => m.alt_error = f,
+            "xtrack_error" => m.xtrack_error = f,
+            _ => return false,
+        },
+        M::RC_CHANNELS(m) => match key {
+            "chan1_raw" => m.chan1_raw = int!(raw, u16, 0),
+            "chan2_raw" => m.chan2_raw = int!(raw, u16, 0),
+            "chan3_raw" => m.chan3_raw = int!(raw, u16, 0),
+            "chan4_raw" => m.chan4_raw = int!(raw, u16, 0),
+            _ => return false,
+        },
+        M::VFR_HUD(m) => match key {
+            "airspeed" => m.airspeed = f,
+            "groundspeed" => m.groundspeed = f,
+            "throttle" => m.throttle = int!(raw, u16, 0),
+            "climb" => m.climb = f,
+            "heading" => m.heading = int!(raw, i16, 0),
+            _ => return false,
+        },
+        M::GPS_RAW_INT(m) => match key {
+            "satellites_visible" => m.satellites_visible = int!(raw, u8, 0),
+            "fix_type" => {
+                use num_traits::FromPrimitive;
+                m.fix_type = apm::GpsFixType::from_u32(int!(raw, u32, 0)).unwrap_or_default()
+            }
+            "eph" => m.eph = int!(raw, u16, u16::MAX),
+            "lat" => m.lat = int!(raw, i32, 0),
+            "lon" => m.lon = int!(raw, i32, 0),
+            _ => return false,
+        },
+        M::SYS_STATUS(m) => {
+            use apm::MavSysStatusSensor as S;
+            match key {
+                "voltage_battery" => m.voltage_battery = int!(raw, u16, u16::MAX),
+                "current_battery" => m.current_battery = int!(raw, i16, -1),
+                "battery_remaining" => m.battery_remaining = int!(raw, i8, -1),
+                _ => {
+                    let Some((sensor, set)) = key.rsplit_once('_') else {
+                        return false;
+                    };
+                    let sensor = match sensor {
+                        "gyro" => S::MAV_SYS_STATUS_SENSOR_3D_GYRO,
+                        "accel" => S::MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+                        "mag" => S::MAV_SYS_STATUS_SENSOR_3D_MAG,
+                        "baro" => S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+                        "gps" => S::MAV_SYS_STATUS_SENSOR_GPS,
+                        _ => return false,
+                    };
+                    let bits = match set {
+                        "present" => &mut m.onboard_control_sensors_present,
+                        "enabled" => &mut m.onboard_control_sensors_enabled,
+                        "healthy" => &mut m.onboard_control_sensors_health,
+                        _ => return false,
+                    };
+                    bits.set(sensor, raw.is_finite() && raw != 0.0);
+                }
+            }
+        }
+        M::VIBRATION(m) => match key {
+            "vibration_x" => m.vibration_x = f,
+            "vibration_y" => m.vibration_y = f,
+            "vibration_z" => m.vibration_z = f,
+            "clipping_0" => m.clipping_0 = int!(raw, u32, 0),
+            "clipping_1" => m.clipping_1 = int!(raw, u32, 0),
+            "clipping_2" => m.clipping_2 = int!(raw, u32, 0),
+            _ => return false,
+        },
+        M::SERVO_OUTPUT_RAW(m) => {
+            let servo = match key {
+                "servo1_raw" => &mut m.servo1_raw,
+                "servo2_raw" => &mut m.servo2_raw,
+                "servo3_raw" => &mut m.servo3_raw,
+                "servo4_raw" => &mut m.servo4_raw,
+                "servo5_raw" => &mut m.servo5_raw,
+                "servo6_raw" => &mut m.servo6_raw,
+                "servo7_raw" => &mut m.servo7_raw,
+                "servo8_raw" => &mut m.servo8_raw,
+                _ => return false,
+            };
+            *servo = int!(raw, u16, 0);
+        }
+        M::SCALED_PRESSURE(m) => match key {
+            "press_abs" => m.press_abs = f,
+            "temperature" => m.temperature = int!(raw, i16, 0),
+            _ => return false,
+        },
+        M::SCALED_PRESSURE2(m) => match key {
+            "press_abs" => m.press_abs = f,
+            _ => return false,
+        },
+        M::RAW_IMU(m) => {
+            return set_imu(
+                key,
+                raw,
+                [
+                    &mut m.xacc,
+                    &mut m.yacc,
+                    &mut m.zacc,
+                    &mut m.xgyro,
+                    &mut m.ygyro,
+                    &mut m.zgyro,
+                ],
+            );
+        }
+        M::SCALED_IMU2(m) => {
+            return set_imu(
+                key,
+                raw,
+                [
+                    &mut m.xacc,
+                    &mut m.yacc,
+                    &mut m.zacc,
+                    &mut m.xgyro,
+                    &mut m.ygyro,
+                    &mut m.zgyro,
+                ],
+            );
+        }
+        M::SCALED_IMU3(m) => {
+            return set_imu(
+                key,
+                raw,
+                [
+                    &mut m.xacc,
+                    &mut m.yacc,
+                    &mut m.zacc,
+                    &mut m.xgyro,
+                    &mut m.ygyro,
+                    &mut m.zgyro,
+                ],
+            );
+        }
+        M::EKF_STATUS_REPORT(m) => match key {
+            "flags" => m.flags = apm::EkfStatusFlags::from_bits_truncate(int!(raw, u16, 0)),
+            "velocity_variance" => m.velocity_variance = f,
+            "pos_horiz_variance" => m.pos_horiz_variance = f,
+            "pos_vert_variance" => m.pos_vert_variance = f,
+            "compass_variance" => m.compass_variance = f,
+            "terrain_alt_variance" => m.terrain_alt_variance = f,
+            _ => return false,
+        },
+        M::AHRS2(m) => match key {
+            "roll" => m.roll = f,
+            "pitch" => m.pitch = f,
+            "altitude" => m.altitude = f,
+            _ => return false,
+        },
+        M::WIND(m) => match key {
+            "speed" => m.speed = f,
+            "direction" => m.direction = f,
+            _ => return false,
+        },
+        M::HOME_POSITION(m) => match key {
+            "latitude" => m.latitude = int!(raw, i32, 0),
+            "longitude" => m.longitude = int!(raw, i32, 0),
+            "altitude" => m.altitude = int!(raw, i32, 0),
+            _ => return false,
+        },
+        M::MISSION_CURRENT(m) => match key {
+            "seq" => m.seq = int!(raw, u16, 0),
+            "total" => m.total = int!(raw, u16, u16::MAX),
+            _ => return false,
+        },
+        M::MISSION_ITEM_REACHED(m) => match key {
+            "seq" => m.seq = int!(raw, u16, 0),
+            _ => return false,
+        },
+        _ => return false,
+    }
+    true
+}
+
+fn set_imu(key: &str, raw: f64, fields: [&mut i16; 6]) -> bool {
+    let i = match key {
+        "xacc" => 0,
+        "yacc" => 1,
+        "zacc" => 2,
+        "xgyro" => 3,
+        "ygyro" => 4,
+        "zgyro" => 5,
+        _ => return false,
+    };
+    *fields[i] = int!(raw, i16, 0);
+    true
+}
+
+/// Stamps a message with the vehicle's boot clock where it carries one (`time_boot_ms`,
+/// or `time_usec`, which ArduPilot also fills from the boot clock in these messages):
+/// the writing side of [`mavlink_boot_ms`].
+pub fn set_mavlink_time(msg: &mut MavMessage, boot_us: u64) {
+    use MavMessage as M;
+    let ms = (boot_us / 1000).min(u32::MAX as u64) as u32;
+    match msg {
+        M::ATTITUDE(m) => m.time_boot_ms = ms,
+        M::GLOBAL_POSITION_INT(m) => m.time_boot_ms = ms,
+        M::RC_CHANNELS(m) => m.time_boot_ms = ms,
+        M::SCALED_IMU2(m) => m.time_boot_ms = ms,
+        M::SCALED_IMU3(m) => m.time_boot_ms = ms,
+        M::SCALED_PRESSURE(m) => m.time_boot_ms = ms,
+        M::SCALED_PRESSURE2(m) => m.time_boot_ms = ms,
+        M::SYSTEM_TIME(m) => m.time_boot_ms = ms,
+        M::LOCAL_POSITION_NED(m) => m.time_boot_ms = ms,
+        M::GPS_RAW_INT(m) => m.time_usec = boot_us,
+        M::RAW_IMU(m) => m.time_usec = boot_us,
+        M::VIBRATION(m) => m.time_usec = boot_us,
+        M::HOME_POSITION(m) => m.time_usec = boot_us,
+        // A 32-bit microsecond clock: it wraps after 71 minutes, as the autopilot's does.
+        M::SERVO_OUTPUT_RAW(m) => m.time_usec = boot_us as u32,
+        _ => {}
+    }
+}
+
 /// The vehicle's own clock carried by a message, in ms since boot, where it has one that
 /// ArduPilot fills from the boot clock.
 pub fn mavlink_boot_ms(msg: &MavMessage) -> Option<u32> {
@@ -521,6 +780,16 @@ pub fn mode_name(vehicle: apm::MavType, custom_mode: u32) -> String {
     }
 }
 
+/// The custom_mode number of a flight mode's name, the inverse of [`mode_name`] (and so
+/// from the same dialect enums): `MODE_42` is 42.
+pub fn mode_number(vehicle: apm::MavType, name: &str) -> Option<u32> {
+    if let Some(n) = name.strip_prefix("MODE_").and_then(|n| n.parse().ok()) {
+        return Some(n);
+    }
+    // ArduPilot's mode numbers are small; the enums are the one list of them.
+    (0..=255).find(|&n| mode_name(vehicle, n) == name)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -537,6 +806,116 @@ mod tests {
             visit_mavlink(&msg, &mut |k, _| seen |= k == b.key);
             assert!(seen, "{}.{} is never emitted", b.message, b.key);
         }
+    }
+
+    fn default_of(name: &str) -> MavMessage {
+        let id = <MavMessage as mavlink::Message>::message_id_from_name(name)
+            .unwrap_or_else(|| panic!("{name} is not a MAVLink message"));
+        <MavMessage as mavlink::Message>::default_message_from_id(id).expect("default message")
+    }
+
+    fn read_back(msg: &MavMessage, key: &str) -> Option<f64> {
+        let mut got = None;
+        visit_mavlink(msg, &mut |k, v| {
+            if k == key {
+                got = Some(v);
+            }
+        });
+        got
+    }
+
+    #[test]
+    fn every_mavlink_binding_can_be_written_and_read_back() {
+        for b in BINDINGS.iter().filter(|b| b.format == Format::Mavlink) {
+            let bit = ["_present", "_enabled", "_healthy"]
+                .iter()
+                .any(|s| b.key.ends_with(s));
+            for (raw, want) in [(3.0, 3.0), (2.6, 3.0)] {
+                let (raw, want) = if bit { (1.0, 1.0) } else { (raw, want) };
+                let mut msg = default_of(b.message);
+                assert!(set_mavlink(&mut msg, b.key, raw), "{}.{}", b.message, b.key);
+                let got = read_back(&msg, b.key).unwrap_or(f64::NAN);
+                // Floats keep 2.6 (to f32 precision), integers round it.
+                let ok = (got - want).abs() < 1e-9 || (got - raw).abs() < 1e-6;
+                assert!(ok, "{}.{}: wrote {raw}, read {got}", b.message, b.key);
+            }
+        }
+    }
+
+    #[test]
+    fn not_known_is_written_as_what_the_reader_skips_where_mavlink_has_it() {
+        // The keys MAVLink gives no "not known" value: a message that must carry one the
+        // log did not give carries 0 there (what `radd replay` of a .bin cannot avoid).
+        let mut zero = Vec::new();
+        for b in BINDINGS.iter().filter(|b| b.format == Format::Mavlink) {
+            let mut msg = default_of(b.message);
+            set_mavlink(&mut msg, b.key, 7.0);
+            set_mavlink(&mut msg, b.key, f64::NAN);
+            match read_back(&msg, b.key) {
+                Some(v) if v.is_finite() => {
+                    assert_eq!(v, 0.0, "{}.{}", b.message, b.key);
+                    zero.push(format!("{}.{}", b.message, b.key));
+                }
+                _ => {}
+            }
+        }
+        for skipped in [
+            "ATTITUDE.roll",
+            "VFR_HUD.airspeed",
+            "GPS_RAW_INT.eph",
+            "SYS_STATUS.voltage_battery",
+            "SYS_STATUS.current_battery",
+            "SYS_STATUS.battery_remaining",
+            "MISSION_CURRENT.total",
+            "NAV_CONTROLLER_OUTPUT.alt_error",
+        ] {
+            assert!(!zero.iter().any(|z| z == skipped), "{skipped}");
+        }
+        for zeroed in [
+            "GLOBAL_POSITION_INT.vx",
+            "NAV_CONTROLLER_OUTPUT.wp_dist",
+            "EKF_STATUS_REPORT.flags",
+            "SYS_STATUS.baro_healthy",
+        ] {
+            assert!(zero.iter().any(|z| z == zeroed), "{zeroed}");
+        }
+    }
+
+    #[test]
+    fn the_boot_clock_is_written_where_it_is_read() {
+        for name in [
+            "ATTITUDE",
+            "GLOBAL_POSITION_INT",
+            "SCALED_PRESSURE",
+            "SYSTEM_TIME",
+        ] {
+            let mut msg = default_of(name);
+            set_mavlink_time(&mut msg, 123_456_789);
+            assert_eq!(mavlink_boot_ms(&msg), Some(123_456), "{name}");
+        }
+        let mut msg = default_of("GPS_RAW_INT");
+        set_mavlink_time(&mut msg, 123_456_789);
+        let MavMessage::GPS_RAW_INT(m) = msg else {
+            unreachable!()
+        };
+        assert_eq!(m.time_usec, 123_456_789);
+    }
+
+    #[test]
+    fn mode_numbers_invert_mode_names() {
+        use apm::MavType as T;
+        for vehicle in [
+            T::MAV_TYPE_QUADROTOR,
+            T::MAV_TYPE_FIXED_WING,
+            T::MAV_TYPE_SUBMARINE,
+        ] {
+            for n in 0..40 {
+                assert_eq!(mode_number(vehicle, &mode_name(vehicle, n)), Some(n));
+            }
+        }
+        assert_eq!(mode_number(T::MAV_TYPE_QUADROTOR, "AUTO"), Some(3));
+        assert_eq!(mode_number(T::MAV_TYPE_QUADROTOR, "MODE_999"), Some(999));
+        assert_eq!(mode_number(T::MAV_TYPE_QUADROTOR, "NO SUCH MODE"), None);
     }
 
     #[test]
