@@ -32,7 +32,8 @@ enum Command {
     /// Measure radd on labelled flights: per-row recall, precision, F1, false alarms,
     /// time to alert, and the ablation (rules only, ensemble only, each model alone).
     Eval(EvalArgs),
-    /// Serve a recorded flight (.tlog) as a live MAVLink stream, e.g. for `radd tail`.
+    /// Serve a recorded flight (.tlog, or DataFlash .bin turned into MAVLink) as a live
+    /// MAVLink stream, e.g. for `radd tail`.
     Replay(ReplayArgs),
     /// Run headless on a live link (the companion-computer daemon): alerts go out as
     /// STATUSTEXT, to a command and to a JSON-lines file (exit 1 when one was raised).
@@ -134,7 +135,11 @@ struct WatchArgs {
 
 #[derive(clap::Args)]
 struct ReplayArgs {
-    /// The telemetry log to serve.
+    /// The log to serve. A .tlog goes out frame for frame as recorded. A DataFlash .bin
+    /// goes out as the MAVLink messages its records map to (ATTITUDE, GLOBAL_POSITION_INT,
+    /// VFR_HUD, GPS_RAW_INT, SYS_STATUS battery, …, HEARTBEAT with its mode and armed state,
+    /// STATUSTEXT), from system 1 component 1, paced by TimeUS; fields the log lacks go out
+    /// as MAVLink's "unknown" where it has one, else 0 (see the README).
     log: std::path::PathBuf,
     /// Where to serve it: tcpin:ADDR:PORT (clients connect), udpout:HOST:PORT, …
     #[arg(long, default_value = "tcpin:127.0.0.1:5760")]

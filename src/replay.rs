@@ -1,14 +1,34 @@
 //! `radd replay`: serves a recorded flight as a live MAVLink stream, at its own pace or
-//! faster — for demos, training, and radd's own live tests. Frames go out exactly as they
-//! were recorded (the vehicle's ids, sequence numbers and CRCs).
+//! faster — for demos, training, and radd's own live tests. A tlog's frames go out exactly
+//! as they were recorded (the vehicle's ids, sequence numbers and CRCs); a DataFlash log
+//! holds no MAVLink, so its records are turned into the messages a vehicle would have sent
+//! ([`synth`]), paced by their TimeUS.
+
+pub mod synth;
 
 use std::path::Path;
+use std::sync::mpsc::Receiver;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crate::ingest::live::{self, LinkOptions};
+use mavlink::dialects::ardupilotmega::MavMessage;
+use mavlink::{MAVLinkV2MessageRaw, MavHeader};
+
+use crate::ingest::dataflash::DataFlashSource;
+use crate::ingest::live::{self, LinkHandle, LinkOptions};
 use crate::ingest::tlog::TlogReader;
 use crate::ingest::{Event, FileKind, OpenOptions, Source, sniff};
+use crate::telemetry::assemble::Sample;
+
+/// The ids a DataFlash log's messages go out with: ArduPilot's defaults (SYSID_THISMAV 1,
+/// MAV_COMP_ID_AUTOPILOT1), which the log itself does not record.
+pub const VEHICLE_SYSID: u8 = 1;
+pub const VEHICLE_COMPID: u8 = 1;
+/// A log clock that runs back by more than this is the vehicle rebooting (as the
+/// assembler judges it): pacing carries on from where it was.
+const REBOOT_JUMP_S: f64 = 5.0;
+/// Wall time between heartbeats while a DataFlash replay waits for its next record.
+const WALL_HEARTBEAT: Duration = Duration::from_secs(1);
 
 #[derive(Debug, Clone, Copy)]
 pub struct ReplayOptions {
@@ -38,16 +58,24 @@ pub fn serve(
         anyhow::bail!("the speed must be a positive number, not {}", opts.speed);
     }
     let head = read_head(log)?;
-    match sniff(&head) {
-        Some(FileKind::Tlog) => {}
-        Some(FileKind::DataFlash) => anyhow::bail!(
-            "{}: replay serves telemetry logs (.tlog); a DataFlash log has no MAVLink frames to serve",
-            log.display()
+    let ext = |want: &str| {
+        log.extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case(want))
+    };
+    let kind = match sniff(&head) {
+        Some(FileKind::Tlog) => FileKind::Tlog,
+        Some(FileKind::DataFlash) => FileKind::DataFlash,
+        // A log whose first bytes are damaged still has its extension to go by.
+        _ if ext("tlog") => FileKind::Tlog,
+        _ if ext("bin") => FileKind::DataFlash,
+        _ => anyhow::bail!(
+            "{}: not a telemetry log (.tlog) or a DataFlash log (.bin)",
+            crate::text::sanitize(&log.display().to_string())
         ),
-        _ if log
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("tlog")) => {}
-        _ => anyhow::bail!("{}: not a telemetry log (.tlog)", log.display()),
+    };
+    if kind == FileKind::DataFlash {
+        // Refused before a client is awaited: one that connects would get nothing.
+        check_dataflash(log)?;
     }
     let link_opts = OpenOptions {
         follow: false,
@@ -97,33 +125,19 @@ pub fn serve(
         }
         thread::sleep(Duration::from_millis(20));
     }
-    'passes: loop {
-        let mut tlog = TlogReader::open(log, false)?.keep_frames();
-        let start = Instant::now();
-        let mut first_us: Option<u64> = None;
-        while let Some(ev) = tlog.next_event() {
-            for n in rx.try_iter() {
-                on_event(&n);
+    let mut notes = Notes { rx, on_event };
+    while stats.passes == 0 || opts.looped {
+        let first = stats.passes == 0;
+        let finished = match kind {
+            FileKind::DataFlash => {
+                serve_dataflash(log, &handle, opts, first, &mut notes, &mut stats)?
             }
-            if crate::stop_requested() {
-                break 'passes;
-            }
-            let Event::Message(m) = ev else { continue };
-            let first = *first_us.get_or_insert(m.recv_us);
-            let due =
-                Duration::from_secs_f64(m.recv_us.saturating_sub(first) as f64 / 1e6 / opts.speed);
-            if let Some(wait) = due.checked_sub(start.elapsed()) {
-                thread::sleep(wait);
-            }
-            match handle.send_raw(tlog.last_frame()) {
-                Ok(()) => stats.sent += 1,
-                Err(_) => stats.dropped += 1,
-            }
-        }
-        stats.passes += 1;
-        if !opts.looped {
+            _ => serve_tlog(log, &handle, opts, first, &mut notes, &mut stats)?,
+        };
+        if !finished {
             break;
         }
+        stats.passes += 1;
     }
     // Give the link thread a moment to write out what is queued before the link closes.
     thread::sleep(Duration::from_millis(200));
@@ -132,6 +146,220 @@ pub fn serve(
     crate::request_stop();
     let _ = reader.join();
     Ok(stats)
+}
+
+/// What the link thread reported, and problems in the log, passed on as they happen.
+struct Notes<F> {
+    rx: Receiver<String>,
+    on_event: F,
+}
+
+impl<F: FnMut(&str)> Notes<F> {
+    fn drain(&mut self) {
+        for n in self.rx.try_iter() {
+            (self.on_event)(&n);
+        }
+    }
+
+    fn say(&mut self, what: &str) {
+        (self.on_event)(&crate::text::sanitize(what));
+    }
+}
+
+/// When each record of a pass falls due: its log time since the pass's first, divided by
+/// the speed. The log clock is kept increasing across a reboot.
+struct Pacer {
+    start: Instant,
+    speed: f64,
+    first: Option<f64>,
+    last: f64,
+    offset: f64,
+    now: f64,
+}
+
+impl Pacer {
+    fn new(speed: f64) -> Pacer {
+        Pacer {
+            start: Instant::now(),
+            speed,
+            first: None,
+            last: 0.0,
+            offset: 0.0,
+            now: 0.0,
+        }
+    }
+
+    /// Wall time after the start at which a record at log time `t` (s) is due.
+    fn due(&mut self, t: f64) -> Duration {
+        let first = *self.first.get_or_insert_with(|| {
+            self.last = t;
+            self.now = t;
+            t
+        });
+        if t + REBOOT_JUMP_S < self.last {
+            self.offset = self.now - t;
+        }
+        self.last = t;
+        self.now = self.now.max(t + self.offset);
+        Duration::try_from_secs_f64((self.now - first) / self.speed).unwrap_or(Duration::ZERO)
+    }
+
+    /// Sleeps until `due`, calling `idle` every so often; false when asked to stop.
+    fn wait(&self, due: Duration, mut idle: impl FnMut()) -> bool {
+        loop {
+            if crate::stop_requested() {
+                return false;
+            }
+            let Some(left) = due.checked_sub(self.start.elapsed()) else {
+                return true;
+            };
+            thread::sleep(left.min(Duration::from_millis(200)));
+            idle();
+        }
+    }
+}
+
+/// One pass over a tlog; false when stopped.
+fn serve_tlog<F: FnMut(&str)>(
+    log: &Path,
+    handle: &LinkHandle,
+    opts: ReplayOptions,
+    first_pass: bool,
+    notes: &mut Notes<F>,
+    stats: &mut ReplayStats,
+) -> anyhow::Result<bool> {
+    let mut tlog = TlogReader::open(log, false)?.keep_frames();
+    let mut pacer = Pacer::new(opts.speed);
+    while let Some(ev) = tlog.next_event() {
+        notes.drain();
+        let m = match ev {
+            Event::Message(m) => m,
+            Event::Problem(p) if first_pass => {
+                notes.say(&p.to_string());
+                continue;
+            }
+            _ => continue,
+        };
+        let due = pacer.due(m.recv_us as f64 / 1e6);
+        if !pacer.wait(due, || {}) {
+            return Ok(false);
+        }
+        match handle.send_raw(tlog.last_frame()) {
+            Ok(()) => stats.sent += 1,
+            Err(_) => stats.dropped += 1,
+        }
+    }
+    Ok(true)
+}
+
+/// Refuses a file in which the DataFlash reader finds nothing to serve, with what it said.
+fn check_dataflash(log: &Path) -> anyhow::Result<()> {
+    let name = crate::text::sanitize(&log.display().to_string());
+    let mut reader = DataFlashSource::open(log).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+    let mut problems = Vec::new();
+    while let Some(ev) = reader.next_event() {
+        match ev {
+            Event::Samples { .. } => return Ok(()),
+            Event::Problem(p) => problems.push(crate::text::sanitize(&p.to_string())),
+            _ => {}
+        }
+    }
+    if problems.is_empty() {
+        anyhow::bail!("{name}: no DataFlash records to serve");
+    }
+    anyhow::bail!("{}", problems.join("; "))
+}
+
+/// MAVLink 2 frames from the vehicle's ids, with their own sequence numbers.
+struct Sender<'a> {
+    handle: &'a LinkHandle,
+    seq: u8,
+    last_heartbeat: Instant,
+}
+
+impl Sender<'_> {
+    fn send(&mut self, msg: &MavMessage, stats: &mut ReplayStats) {
+        let header = MavHeader {
+            system_id: VEHICLE_SYSID.into(),
+            component_id: VEHICLE_COMPID,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        let mut raw = MAVLinkV2MessageRaw::new();
+        raw.serialize_message(header, msg);
+        match self.handle.send_raw(raw.raw_bytes()) {
+            Ok(()) => stats.sent += 1,
+            Err(_) => stats.dropped += 1,
+        }
+        if matches!(msg, MavMessage::HEARTBEAT(_)) {
+            self.last_heartbeat = Instant::now();
+        }
+    }
+}
+
+/// One pass over a DataFlash log: the records of each instant (one TimeUS) become the
+/// messages [`synth::Synthesiser`] makes of them, sent when the instant falls due; while
+/// waiting, the vehicle keeps sending its heartbeat once a second. False when stopped.
+fn serve_dataflash<F: FnMut(&str)>(
+    log: &Path,
+    handle: &LinkHandle,
+    opts: ReplayOptions,
+    first_pass: bool,
+    notes: &mut Notes<F>,
+    stats: &mut ReplayStats,
+) -> anyhow::Result<bool> {
+    let name = crate::text::sanitize(&log.display().to_string());
+    let mut reader = DataFlashSource::open(log).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+    let mut synth = synth::Synthesiser::new();
+    let mut pacer = Pacer::new(opts.speed);
+    let mut sender = Sender {
+        handle,
+        seq: 0,
+        last_heartbeat: Instant::now(),
+    };
+    let mut instant: Option<(f64, Vec<Sample>)> = None;
+    let mut msgs = Vec::new();
+    loop {
+        let ev = reader.next_event();
+        notes.drain();
+        let end = ev.is_none();
+        let ready = match ev {
+            Some(Event::Samples { t, samples, .. }) => match instant.as_mut() {
+                Some((at, group)) if *at == t => {
+                    group.extend(samples);
+                    None
+                }
+                _ => instant.replace((t, samples)),
+            },
+            Some(Event::Problem(p)) => {
+                if first_pass {
+                    notes.say(&p.to_string());
+                }
+                None
+            }
+            Some(_) => None,
+            None => instant.take(),
+        };
+        if let Some((t, samples)) = ready {
+            let due = pacer.due(t);
+            let waited = pacer.wait(due, || {
+                if sender.last_heartbeat.elapsed() >= WALL_HEARTBEAT {
+                    sender.send(&synth.heartbeat(), stats);
+                }
+            });
+            if !waited {
+                return Ok(false);
+            }
+            synth.instant(t, &samples, &mut msgs);
+            for m in msgs.drain(..) {
+                sender.send(&m, stats);
+            }
+        }
+        if end {
+            break;
+        }
+    }
+    Ok(true)
 }
 
 fn read_head(path: &Path) -> anyhow::Result<Vec<u8>> {

@@ -242,7 +242,7 @@ fn subsystem_name(id: u8) -> Option<&'static str> {
 }
 
 /// The vehicle type from the firmware banner the autopilot logs at start.
-fn vehicle_from_banner(text: &str) -> Option<MavType> {
+pub fn vehicle_from_banner(text: &str) -> Option<MavType> {
     let t = text.trim_start();
     if t.starts_with("ArduCopter") || t.starts_with("APM:Copter") {
         Some(MavType::MAV_TYPE_QUADROTOR)
