@@ -359,6 +359,10 @@ fn serve_dataflash<F: FnMut(&str)>(
             break;
         }
     }
+    synth.flush(&mut msgs);
+    for m in msgs.drain(..) {
+        sender.send(&m, stats);
+    }
     Ok(true)
 }
 

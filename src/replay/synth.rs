@@ -17,8 +17,10 @@ use crate::telemetry::assemble::Sample;
 use crate::telemetry::field::Field;
 use crate::telemetry::mapping::{self, BINDINGS, Format};
 
-/// Log seconds between heartbeats when nothing changes (a vehicle sends one a second).
-const HEARTBEAT_S: f64 = 1.0;
+/// Log seconds after which the next instant brings a heartbeat when nothing changed: half
+/// a second, so that with records at least every half second no two heartbeats are more
+/// than a second apart (a vehicle sends one a second; clients count on it).
+const HEARTBEAT_S: f64 = 0.5;
 
 /// How one MAVLink message is filled.
 #[derive(Debug, Clone)]
@@ -26,14 +28,24 @@ struct Plan {
     /// The message with every key "not known" (see [`mapping::set_mavlink`]), and since
     /// the first instant, every key that has no such value at its last known value.
     last: MavMessage,
-    /// The table's keys of this message, and whether each has a "not known" value.
-    keys: Vec<(&'static str, bool)>,
+    /// The table's keys of this message: whether each has a "not known" value, and
+    /// whether the log has given it yet.
+    keys: Vec<Key>,
+    /// Float values given at an instant that gave none of the message's integers: they
+    /// ride with the message's next instant (see [`Synthesiser::finish`]).
+    held: Vec<(&'static str, f64)>,
 }
 
-/// One message being filled for the current instant.
+#[derive(Debug, Clone, Copy)]
+struct Key {
+    name: &'static str,
+    has_unknown: bool,
+    given: bool,
+}
+
+/// One message being filled for the current instant: the keys given, in row units undone.
 struct Pending {
     name: &'static str,
-    msg: MavMessage,
     set: Vec<(&'static str, f64)>,
 }
 
@@ -73,8 +85,9 @@ impl Synthesiser {
             let plan = plans.entry(b.message).or_insert(Plan {
                 last: msg,
                 keys: Vec::new(),
+                held: Vec::new(),
             });
-            if !plan.keys.iter().any(|(k, _)| *k == b.key) {
+            if !plan.keys.iter().any(|k| k.name == b.key) {
                 mapping::set_mavlink(&mut plan.last, b.key, f64::NAN);
                 let mut emitted = None;
                 mapping::visit_mavlink(&plan.last, &mut |k, v| {
@@ -83,7 +96,11 @@ impl Synthesiser {
                     }
                 });
                 let has_unknown = emitted.is_none_or(|v| !v.is_finite());
-                plan.keys.push((b.key, has_unknown));
+                plan.keys.push(Key {
+                    name: b.key,
+                    has_unknown,
+                    given: false,
+                });
             }
         }
         Synthesiser {
@@ -130,20 +147,16 @@ impl Synthesiser {
                     };
                     let i = match at {
                         Some(i) => i,
-                        None => match self.plans.get(name) {
-                            Some(plan) => {
-                                pending.push(Pending {
-                                    name,
-                                    msg: plan.last.clone(),
-                                    set: Vec::new(),
-                                });
-                                pending.len() - 1
-                            }
-                            None => continue,
-                        },
+                        None if self.plans.contains_key(name) => {
+                            pending.push(Pending {
+                                name,
+                                set: Vec::new(),
+                            });
+                            pending.len() - 1
+                        }
+                        None => continue,
                     };
                     let p = &mut pending[i];
-                    mapping::set_mavlink(&mut p.msg, key, raw);
                     p.set.retain(|&(k, _)| k != key);
                     p.set.push((key, raw));
                 }
@@ -203,21 +216,51 @@ impl Synthesiser {
     }
 
     /// Sends one message of this instant: the keys it was given are kept for the next
-    /// instant's copy; keys it was not given say "not known" where MAVLink can.
-    fn finish(&mut self, p: Pending, out: &mut Vec<MavMessage>) {
+    /// instant's copy; keys it was not given say "not known" where MAVLink can, and
+    /// integers, which cannot, repeat their last value. A repeated value would weigh
+    /// twice in a row's mean, so an instant that gives only floats of a message whose
+    /// integers the log gives elsewhere (VFR_HUD's groundspeed from GPS, its throttle and
+    /// heading from CTUN and ATT) holds them back for the message's next instant.
+    fn finish(&mut self, mut p: Pending, out: &mut Vec<MavMessage>) {
         let Some(plan) = self.plans.get_mut(p.name) else {
             return;
         };
-        let mut msg = p.msg;
-        for &(key, raw) in &p.set {
-            mapping::set_mavlink(&mut plan.last, key, raw);
-        }
-        for &(key, has_unknown) in &plan.keys {
-            if has_unknown && !p.set.iter().any(|&(k, _)| k == key) {
-                mapping::set_mavlink(&mut msg, key, f64::NAN);
+        if !plan.held.is_empty() {
+            if plan
+                .held
+                .iter()
+                .any(|&(k, _)| p.set.iter().any(|&(s, _)| s == k))
+            {
+                // Given again before the integers came: the held values go as they are.
+                let held = std::mem::take(&mut plan.held);
+                out.push(build(plan, &held));
+            } else {
+                p.set.append(&mut plan.held);
             }
         }
-        out.push(msg);
+        let gives_int = p
+            .set
+            .iter()
+            .any(|&(s, _)| plan.keys.iter().any(|k| k.name == s && !k.has_unknown));
+        let repeats_int = plan
+            .keys
+            .iter()
+            .any(|k| !k.has_unknown && k.given && !p.set.iter().any(|&(s, _)| s == k.name));
+        if repeats_int && !gives_int {
+            plan.held = p.set;
+            return;
+        }
+        out.push(build(plan, &p.set));
+    }
+
+    /// Sends what is still held back at the end of the log.
+    pub fn flush(&mut self, out: &mut Vec<MavMessage>) {
+        for plan in self.plans.values_mut() {
+            if !plan.held.is_empty() {
+                let held = std::mem::take(&mut plan.held);
+                out.push(build(plan, &held));
+            }
+        }
     }
 
     /// A HEARTBEAT with the log's latest mode and armed state: ArduPilot's, as the
@@ -241,6 +284,24 @@ impl Synthesiser {
             mavlink_version: 3,
         })
     }
+}
+
+/// The message with the keys given, the others "not known" or at their last value; the
+/// keys given become the last values.
+fn build(plan: &mut Plan, set: &[(&'static str, f64)]) -> MavMessage {
+    for &(key, raw) in set {
+        mapping::set_mavlink(&mut plan.last, key, raw);
+        if let Some(k) = plan.keys.iter_mut().find(|k| k.name == key) {
+            k.given = true;
+        }
+    }
+    let mut msg = plan.last.clone();
+    for k in &plan.keys {
+        if k.has_unknown && !set.iter().any(|&(s, _)| s == k.name) {
+            mapping::set_mavlink(&mut msg, k.name, f64::NAN);
+        }
+    }
+    msg
 }
 
 #[cfg(test)]
@@ -288,35 +349,55 @@ mod tests {
         assert_eq!(g.eph, u16::MAX);
     }
 
+    fn hud(m: &MavMessage) -> &apm::VFR_HUD_DATA {
+        match m {
+            MavMessage::VFR_HUD(h) => h,
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
-    fn keys_not_given_at_an_instant_say_not_known_or_repeat_the_last_value() {
+    fn floats_given_without_their_messages_integers_ride_with_its_next_instant() {
         let mut s = Synthesiser::new();
         let mut out = Vec::new();
+        let ctun_att = [
+            v(Field::Throttle, 41.6),
+            v(Field::Climb, 0.5),
+            v(Field::Heading, 359.6),
+        ];
+        s.instant(1.0, &ctun_att, &mut out);
+        out.clear();
+        // GPS alone: a VFR_HUD now would repeat throttle and heading.
+        s.instant(1.02, &[v(Field::Groundspeed, 3.5)], &mut out);
+        assert!(out.is_empty(), "{out:?}");
         s.instant(
-            1.0,
-            &[
-                v(Field::Throttle, 41.6),
-                v(Field::Climb, 0.5),
-                v(Field::Heading, 359.6),
-            ],
+            1.1,
+            &[v(Field::Throttle, 44.0), v(Field::Heading, 1.2)],
             &mut out,
         );
-        out.clear();
-        s.instant(1.02, &[v(Field::Groundspeed, 3.5)], &mut out);
-        // No message of this instant carries the boot clock: SYSTEM_TIME does.
         assert_eq!(names(&out), ["SYSTEM_TIME", "VFR_HUD"]);
-        let MavMessage::SYSTEM_TIME(t) = &out[0] else {
-            unreachable!()
-        };
-        assert_eq!(t.time_boot_ms, 1020);
-        let MavMessage::VFR_HUD(h) = &out[1] else {
-            unreachable!()
-        };
-        assert_eq!(h.groundspeed, 3.5);
+        let h = hud(&out[1]);
+        assert_eq!((h.groundspeed, h.throttle, h.heading), (3.5, 44, 1));
+        // Not given: "not known" where MAVLink has it.
         assert!(h.climb.is_nan() && h.airspeed.is_nan());
-        // Integers have no "not known": the last value again (rounded, heading wrapped
-        // by the row's circular mean, not here).
-        assert_eq!((h.throttle, h.heading), (42, 360));
+        // Given again while held: the held value goes out as it is, with the last
+        // integers (rounded: 41.6 % is 42).
+        out.clear();
+        s.instant(1.2, &[v(Field::Groundspeed, 3.6)], &mut out);
+        s.instant(1.4, &[v(Field::Groundspeed, 3.7)], &mut out);
+        assert_eq!(names(&out), ["SYSTEM_TIME", "VFR_HUD"]);
+        let h = hud(&out[1]);
+        assert_eq!((h.groundspeed, h.throttle, h.heading), (3.6, 44, 1));
+        // And at the end of the log.
+        out.clear();
+        s.flush(&mut out);
+        assert_eq!(hud(&out[0]).groundspeed, 3.7);
+        // A message whose integers the log never gave goes out at once.
+        let mut s = Synthesiser::new();
+        out.clear();
+        s.instant(2.0, &[v(Field::Groundspeed, 3.5)], &mut out);
+        assert_eq!(names(&out), ["SYSTEM_TIME", "VFR_HUD", "HEARTBEAT"]);
+        assert_eq!((hud(&out[1]).throttle, hud(&out[1]).groundspeed), (0, 3.5));
     }
 
     #[test]
@@ -346,7 +427,7 @@ mod tests {
     }
 
     #[test]
-    fn heartbeats_carry_mode_and_armed_at_each_change_and_once_a_second() {
+    fn heartbeats_carry_mode_and_armed_at_each_change_and_twice_a_second() {
         let mut s = Synthesiser::new();
         let mut out = Vec::new();
         let beats = |out: &[MavMessage]| -> Vec<(u32, bool)> {
@@ -372,11 +453,11 @@ mod tests {
             ],
             &mut out,
         );
-        s.instant(1.5, &[v(Field::Roll, 0.0)], &mut out);
+        s.instant(1.3, &[v(Field::Roll, 0.0)], &mut out);
         s.instant(1.6, &[Sample::Armed(true)], &mut out);
         s.instant(1.7, &[Sample::Mode("AUTO".into())], &mut out);
-        s.instant(2.2, &[v(Field::Roll, 0.0)], &mut out);
-        s.instant(2.8, &[v(Field::Roll, 0.0)], &mut out);
+        s.instant(2.0, &[v(Field::Roll, 0.0)], &mut out);
+        s.instant(2.3, &[v(Field::Roll, 0.0)], &mut out);
         assert_eq!(beats(&out), [(4, false), (4, true), (3, true), (3, true)]);
         let MavMessage::HEARTBEAT(h) = s.heartbeat() else {
             unreachable!()
