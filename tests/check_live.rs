@@ -6,16 +6,12 @@
 mod common;
 
 use common::pymavlink_available;
+use common::root;
 
 use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
-use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 struct Outcome {
     code: Option<i32>,

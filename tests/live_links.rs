@@ -2,6 +2,9 @@
 //! the ground-station side (heartbeat, stream requests and their fallback), junk and
 //! oversized frames on a stream, and how a link ends.
 
+mod common;
+use common::free_port;
+
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream, UdpSocket};
 use std::sync::mpsc;
@@ -48,14 +51,6 @@ fn attitude(ms: u32) -> MavMessage {
         roll: 0.25,
         ..Default::default()
     })
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 fn opts(give_up: Option<Duration>, request: bool) -> OpenOptions {

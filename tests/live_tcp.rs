@@ -8,10 +8,10 @@
 mod common;
 
 use common::pymavlink_available;
+use common::{free_port, root};
 
 use std::io::{BufRead, BufReader};
-use std::net::TcpListener;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -19,18 +19,6 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 const FLIGHT: &str = "fixtures/sitl/normal_01.tlog";
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// A pymavlink server process, killed when dropped.
 struct Server {

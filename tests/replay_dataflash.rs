@@ -14,11 +14,11 @@
 //! The pymavlink test skips without python3/pymavlink, and fails under `CI=true`.
 
 mod common;
+use common::{free_port, root};
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read};
-use std::net::TcpListener;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, ChildStderr, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -33,18 +33,6 @@ const BIN: &str = "fixtures/sitl/dataflash/normal_01.BIN";
 /// The 145 s flight in about 1.5 s. Rows follow the vehicle's clock, so the speed changes
 /// nothing in them; it only has to leave the client time to keep up.
 const SPEED: &str = "100";
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 fn radd() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_radd"));

@@ -2,17 +2,16 @@
 //! These run on a recorded file (watch reads files too, e.g. one still being written with
 //! `--follow`), so no network is involved.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::root;
+
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
 const FAULT_FLIGHT: &str = "fixtures/sitl/motor_failure_crash_01.tlog";
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn watch(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_radd"))

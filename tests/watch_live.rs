@@ -6,10 +6,10 @@
 mod common;
 
 use common::pymavlink_available;
+use common::{free_port, root};
 
 use std::io::{BufRead, BufReader};
-use std::net::TcpListener;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -18,18 +18,6 @@ use serde_json::Value;
 const FAULT_FLIGHT: &str = "fixtures/sitl/motor_failure_crash_01.tlog";
 /// labels.json: the motor fails at boot 78.394 s; the log ends before it is cleared.
 const FAULT_START_S: f64 = 78.394;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// A child process killed when dropped, its stdout read line by line.
 struct Proc {
