@@ -13,6 +13,7 @@ use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
 use super::field::{Combine, FIELDS, Field};
 use super::mapping::{self, Format};
 use super::row::{Latency, MessageGap, Row, TextEvent};
+use super::statustext::ChunkJoiner;
 use crate::ingest::{Event, TimedMessage};
 
 /// Messages held while waiting for the first vehicle-clock message.
@@ -192,6 +193,16 @@ pub struct Assembler {
     /// mark goes to the row after it unless data from after the gap lands in it too.
     gap_held: Option<i64>,
     samples: Vec<Sample>,
+    texts: ChunkJoiner,
+}
+
+/// A vehicle text as an event sample. Lossy: one bad byte must not hide the rest of what
+/// the vehicle said.
+fn text_sample((severity, bytes): (u8, Vec<u8>)) -> Sample {
+    Sample::Text {
+        severity,
+        text: crate::text::sanitize_bytes(&bytes),
+    }
 }
 
 impl Assembler {
@@ -215,6 +226,7 @@ impl Assembler {
             gap_next: false,
             gap_held: None,
             samples: Vec::new(),
+            texts: ChunkJoiner::default(),
         }
     }
 
@@ -259,6 +271,13 @@ impl Assembler {
             self.clock.use_receiver = true;
             while let Some(m) = self.waiting.pop_front() {
                 self.push_message(m, out);
+            }
+        }
+        let mut cut = Vec::new();
+        self.texts.flush(&mut cut);
+        if let (Some(t), Some(recv_t)) = (self.clock.now, self.bucket.as_ref().map(|b| b.recv_t)) {
+            for s in cut.into_iter().map(text_sample) {
+                self.apply(t, recv_t, s);
             }
         }
         self.flush(out);
@@ -373,6 +392,9 @@ impl Assembler {
     #[allow(deprecated)]
     fn samples_of(&mut self, m: &TimedMessage, recv_s: f64, out: &mut Vec<Sample>) {
         let from_vehicle = self.is_vehicle(m);
+        let mut overdue = Vec::new();
+        self.texts.expire(recv_s, &mut overdue);
+        out.extend(overdue.into_iter().map(text_sample));
         let name = <MavMessage as mavlink::Message>::message_name(&m.msg);
         if from_vehicle {
             mapping::map_values(
@@ -401,11 +423,9 @@ impl Assembler {
                 ));
             }
             MavMessage::STATUSTEXT(st) if from_vehicle => {
-                out.push(Sample::Text {
-                    severity: st.severity as u8,
-                    // Lossy: one bad byte must not hide the rest of what the vehicle said.
-                    text: crate::text::sanitize_bytes(&st.text[..]),
-                });
+                let mut done = Vec::new();
+                self.texts.push(m.sysid, m.compid, st, recv_s, &mut done);
+                out.extend(done.into_iter().map(text_sample));
             }
             MavMessage::COMMAND_LONG(c) if !from_vehicle || self.vehicle.sysid.is_none() => {
                 let name = format!("{:?}", c.command);
@@ -650,6 +670,39 @@ mod tests {
         }
         a.finish(&mut rows);
         rows.iter().map(|r| (r.t, r.gap_before)).collect()
+    }
+
+    #[test]
+    fn a_chunked_statustext_is_one_event_and_a_cut_one_is_kept() {
+        let text = format!("PreArm: {}end", "compass not calibrated, ".repeat(4));
+        let chunk = |c: apm::STATUSTEXT_DATA, ms: u64| {
+            Event::Message(TimedMessage {
+                recv_us: ms * 1000,
+                sysid: 1,
+                compid: 1,
+                msg: MavMessage::STATUSTEXT(c),
+            })
+        };
+        let chunks =
+            crate::watch::statustext_chunks(&text, apm::MavSeverity::MAV_SEVERITY_CRITICAL, 4);
+        assert!(chunks.len() > 2);
+        let mut events = vec![attitude(1000)];
+        events.extend(chunks.iter().cloned().map(|c| chunk(c, 1200)));
+        // The same text again, its stream ending after the first chunk.
+        events.push(attitude(2000));
+        events.push(chunk(chunks[0].clone(), 2100));
+        let mut a = Assembler::new(AssemblerConfig::default());
+        let mut rows = Vec::new();
+        for e in events {
+            a.push(e, &mut rows);
+        }
+        a.finish(&mut rows);
+        let texts: Vec<(f64, &str)> = rows
+            .iter()
+            .flat_map(|r| r.events.iter().map(|e| (r.t, e.text.as_str())))
+            .collect();
+        let cut = format!("{}[…]", &text[..50]);
+        assert_eq!(texts, [(1.0, text.as_str()), (2.0, cut.as_str())]);
     }
 
     #[test]

@@ -4,6 +4,7 @@ pub mod assemble;
 pub mod field;
 pub mod mapping;
 pub mod row;
+pub mod statustext;
 
 pub use assemble::{Assembler, AssemblerConfig};
 pub use field::{Combine, FIELDS, Field, FieldInfo};
