@@ -5,7 +5,7 @@ use std::fs::File;
 
 use radd::ingest::Source;
 use radd::ingest::dataflash::DataFlashReader;
-use radd::telemetry::mapping::{BINDINGS, Format};
+use radd::telemetry::mapping::{BINDINGS, DERIVED, Format, Formula, XTRACK_AS_SENT};
 
 /// (unit the log declares, scale in the table, unit of the row's field).
 const CONVERSIONS: &[(&str, f64, &str)] = &[
@@ -61,6 +61,37 @@ fn table_units_match_the_logs_own_units() {
         checked += 1;
     }
     assert!(checked > 60, "{checked}");
+}
+
+/// Derived fields: each input is a column of the log, with the unit its formula needs
+/// (a difference of two like quantities in the field's unit; a cross-track error from
+/// positions in the field's unit and velocities, of which only the direction counts).
+#[test]
+fn derived_inputs_have_the_units_their_formula_needs() {
+    let path = "fixtures/sitl/dataflash/normal_01.BIN";
+    let mut r = DataFlashReader::new(path.into(), File::open(path).expect("fixture"));
+    while r.next_event().is_some() {}
+    for d in DERIVED.iter().filter(|d| d.format == Format::DataFlash) {
+        let units: Vec<String> = d
+            .inputs
+            .iter()
+            .map(|&(m, k)| {
+                r.column_unit(m, k)
+                    .unwrap_or_else(|| panic!("{m}.{k} is not in the log or has no unit"))
+                    .0
+            })
+            .collect();
+        let to = d.field.info().unit;
+        let (want, scale): (Vec<&str>, f64) = match d.formula {
+            Formula::Difference => (vec![to, to], 1.0),
+            Formula::CrossTrack => {
+                let v = "m/s";
+                (vec![to, to, v, to, to, v], XTRACK_AS_SENT)
+            }
+        };
+        assert_eq!(units, want, "{} from {:?}", d.field.name(), d.inputs);
+        assert_eq!(d.scale, scale, "{}", d.field.name());
+    }
 }
 
 #[test]

@@ -80,9 +80,18 @@ struct MsgFormat {
     instance: Option<usize>,
     special: Special,
     /// Resolved mapping per instance (index 0 when the type has no instance column).
-    plans: Vec<Option<Vec<(usize, Field, f64)>>>,
+    plans: Vec<Option<Plan>>,
     /// Whether the mapping table or a special handler wants this type at all.
     wanted: bool,
+}
+
+/// What the mapping table takes from one message type (and instance), by column index.
+#[derive(Debug, Clone, Default)]
+struct Plan {
+    /// (column, field, scale) of the table's bindings.
+    values: Vec<(usize, Field, f64)>,
+    /// (column, derived field, input) of the table's derived fields.
+    derived: Vec<(usize, usize, usize)>,
 }
 
 fn kind_size(kind: u8) -> Option<usize> {
@@ -279,6 +288,7 @@ pub struct DataFlashReader<R> {
     last_cmd: Option<(u64, f64)>,
     last_event: Option<u8>,
     records: u64,
+    deriver: mapping::Deriver,
 }
 
 pub type DataFlashSource = DataFlashReader<File>;
@@ -316,6 +326,7 @@ impl<R: Read> DataFlashReader<R> {
             last_cmd: None,
             last_event: None,
             records: 0,
+            deriver: mapping::Deriver::new(),
         }
     }
 
@@ -652,10 +663,16 @@ impl<R: Read> DataFlashReader<R> {
             } else {
                 f.name.clone()
             };
-            let mut plan = Vec::new();
+            let column = |key: &str| f.columns.iter().position(|c| c.name == key);
+            let mut plan = Plan::default();
             for (key, field, scale) in mapping::bindings_named(Format::DataFlash, &name) {
-                if let Some(i) = f.columns.iter().position(|c| c.name == key) {
-                    plan.push((i, field, scale));
+                if let Some(i) = column(key) {
+                    plan.values.push((i, field, scale));
+                }
+            }
+            for (key, derived, input) in mapping::derived_inputs_named(Format::DataFlash, &name) {
+                if let Some(i) = column(key) {
+                    plan.derived.push((i, derived, input));
                 }
             }
             f.plans[instance] = Some(plan);
@@ -813,12 +830,19 @@ impl<R: Read> DataFlashReader<R> {
         };
         let rec = &self.win.buf[start..start + len];
         if let Some(Some(plan)) = fmt.plans.get(instance) {
-            for &(i, field, scale) in plan {
+            for &(i, field, scale) in &plan.values {
                 if let Some(v) = self.value(&fmt.columns[i], rec) {
                     let v = v * scale;
                     if v.is_finite() {
                         samples.push(Sample::Value(field, v));
                     }
+                }
+            }
+            for &(i, derived, input) in &plan.derived {
+                if let Some(v) = self.value(&fmt.columns[i], rec) {
+                    self.deriver.give(derived, input, t, v, &mut |field, v| {
+                        samples.push(Sample::Value(field, v))
+                    });
                 }
             }
         }

@@ -229,6 +229,177 @@ table! {
     DataFlash "ORGN[1]"."Alt" => HomeAlt * 1.0;
 }
 
+/// How a derived field is computed from its inputs (in the order a [`Derived`] names them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formula {
+    /// `a − b`.
+    Difference,
+    /// ArduPilot's `AC_PosControl::crosstrack_error`, from (target N, position N, desired
+    /// velocity N, target E, position E, desired velocity E): the part of the horizontal
+    /// position error across the desired velocity, or all of it when that velocity is
+    /// zero (the vehicle holds a point).
+    CrossTrack,
+}
+
+impl Formula {
+    /// How many inputs the formula takes.
+    pub const fn arity(self) -> usize {
+        match self {
+            Formula::Difference => 2,
+            Formula::CrossTrack => 6,
+        }
+    }
+
+    /// The formula's value, or None for the wrong number of inputs or a non-finite result.
+    pub fn apply(self, v: &[f64]) -> Option<f64> {
+        if v.len() != self.arity() {
+            return None;
+        }
+        let out = match self {
+            Formula::Difference => v[0] - v[1],
+            Formula::CrossTrack => {
+                let (en, ee) = (v[0] - v[1], v[3] - v[4]);
+                let (vn, ve) = (v[2], v[5]);
+                let speed = vn.hypot(ve);
+                if speed == 0.0 {
+                    en.hypot(ee)
+                } else {
+                    let along = (en * vn + ee * ve) / speed;
+                    (en * en + ee * ee - along * along).max(0.0).sqrt()
+                }
+            }
+        };
+        out.is_finite().then_some(out)
+    }
+}
+
+/// A field no single column carries: `formula(inputs) × scale`, from columns of records
+/// the log wrote at one instant (see [`Deriver`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Derived {
+    pub format: Format,
+    /// (message, key) of each input.
+    pub inputs: &'static [(&'static str, &'static str)],
+    pub formula: Formula,
+    pub field: Field,
+    pub scale: f64,
+}
+
+/// ArduCopter 4.7's NAV_CONTROLLER_OUTPUT carries the cross-track error in metres × 0.01:
+/// the mode's `crosstrack_error()` now returns metres, and the send still multiplies by
+/// 1e-2 for the centimetres it used to return. Measured on the SITL fixtures (same
+/// flight, both logs): tlog ÷ PSCN/PSCE cross-track has a median of 0.0096 (normal_01) and
+/// 0.0100 (motor_failure_crash_01). Rows from a .bin carry the number the tlog carries,
+/// so that one model reads both; firmware that sends metres would need 1.0 here.
+pub const XTRACK_AS_SENT: f64 = 0.01;
+
+/// The derived fields. The controller's errors are what NAV_CONTROLLER_OUTPUT sends
+/// (`pos_control->get_pos_error_U`, the mode's `crosstrack_error`); the log has the
+/// position controller's targets and estimates (PSCN/PSCE/PSCD, in m, down positive for
+/// PSCD), which give them. PSC* records are written only while that axis of the position
+/// controller runs, so a row outside it has no such error, as it should.
+pub const DERIVED: &[Derived] = &[
+    // Up error = target up − estimate up = (−TPD) − (−PD).
+    Derived {
+        format: Format::DataFlash,
+        inputs: &[("PSCD", "PD"), ("PSCD", "TPD")],
+        formula: Formula::Difference,
+        field: Field::AltError,
+        scale: 1.0,
+    },
+    Derived {
+        format: Format::DataFlash,
+        inputs: &[
+            ("PSCN", "TPN"),
+            ("PSCN", "PN"),
+            ("PSCN", "DVN"),
+            ("PSCE", "TPE"),
+            ("PSCE", "PE"),
+            ("PSCE", "DVE"),
+        ],
+        formula: Formula::CrossTrack,
+        field: Field::XtrackError,
+        scale: XTRACK_AS_SENT,
+    },
+];
+
+/// Records closer in time than this were written at one instant (one controller update
+/// writes PSCN and PSCE together; the fastest loop ArduPilot logs runs at 400 Hz, 2.5 ms).
+const SAME_INSTANT_S: f64 = 1e-3;
+
+/// Which derived inputs a message's columns give: (key, index into [`DERIVED`], index of
+/// the input), for readers that resolve them once per message type.
+pub fn derived_inputs_named(format: Format, message: &str) -> Vec<(&'static str, usize, usize)> {
+    let mut out = Vec::new();
+    for (d, derived) in DERIVED.iter().enumerate() {
+        if derived.format != format {
+            continue;
+        }
+        for (i, &(m, key)) in derived.inputs.iter().enumerate() {
+            if m == message {
+                out.push((key, d, i));
+            }
+        }
+    }
+    out
+}
+
+/// Gathers the inputs of the derived fields as records arrive; a field comes out once
+/// every one of its inputs has been given at one instant, and each input is used once (a
+/// record missing at an instant gives no value rather than a stale one).
+#[derive(Debug, Clone)]
+pub struct Deriver {
+    /// Per derived field, per input: (time s, value) last given and not yet used.
+    slots: Vec<Vec<Option<(f64, f64)>>>,
+}
+
+impl Default for Deriver {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Deriver {
+    pub fn new() -> Deriver {
+        Deriver {
+            slots: DERIVED.iter().map(|d| vec![None; d.inputs.len()]).collect(),
+        }
+    }
+
+    /// Input `input` of derived field `derived` (indices from [`derived_inputs_named`])
+    /// is `value` at time `t`; `out` gets the field when that completes an instant.
+    pub fn give(
+        &mut self,
+        derived: usize,
+        input: usize,
+        t: f64,
+        value: f64,
+        out: &mut impl FnMut(Field, f64),
+    ) {
+        let (Some(def), Some(slots)) = (DERIVED.get(derived), self.slots.get_mut(derived)) else {
+            return;
+        };
+        let Some(slot) = slots.get_mut(input) else {
+            return;
+        };
+        *slot = Some((t, value));
+        let mut values = Vec::with_capacity(slots.len());
+        for s in slots.iter() {
+            match s {
+                Some((ts, v)) if (ts - t).abs() < SAME_INSTANT_S => values.push(*v),
+                _ => return,
+            }
+        }
+        slots.iter_mut().for_each(|s| *s = None);
+        if let Some(v) = def.formula.apply(&values) {
+            let v = v * def.scale;
+            if v.is_finite() {
+                out(def.field, v);
+            }
+        }
+    }
+}
+
 type Lookup = HashMap<(Format, &'static str), Vec<(&'static str, Field, f64)>>;
 
 fn lookup() -> &'static Lookup {
@@ -262,15 +433,20 @@ pub fn bindings_named(format: Format, message: &str) -> Vec<(&'static str, Field
         .collect()
 }
 
-/// Whether any binding names this message, with or without an instance (`IMU` covers
+/// Whether any binding (or derived field's input) names this message, with or without an instance (`IMU` covers
 /// `IMU[0]`, `IMU[1]`…).
 pub fn has_bindings_for_message(format: Format, base: &str) -> bool {
-    BINDINGS.iter().any(|b| {
-        b.format == format
-            && b.message.strip_prefix(base).is_some_and(|rest| {
-                rest.is_empty() || (rest.starts_with('[') && rest.ends_with(']'))
-            })
-    })
+    let names = |message: &str| {
+        message
+            .strip_prefix(base)
+            .is_some_and(|rest| rest.is_empty() || (rest.starts_with('[') && rest.ends_with(']')))
+    };
+    BINDINGS
+        .iter()
+        .any(|b| b.format == format && names(b.message))
+        || DERIVED
+            .iter()
+            .any(|d| d.format == format && d.inputs.iter().any(|&(m, _)| names(m)))
 }
 
 /// Applies the table to one message whose values are read by `visit`.
@@ -793,6 +969,59 @@ pub fn mode_number(vehicle: apm::MavType, name: &str) -> Option<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cross_track_is_the_error_across_the_desired_velocity() {
+        let ct = |v: [f64; 6]| Formula::CrossTrack.apply(&v).unwrap();
+        // Flying north, 3 m east of the target and 4 m behind it: 3 m across the track.
+        assert!((ct([4.0, 0.0, 5.0, 0.0, 3.0, 0.0]) - 3.0).abs() < 1e-12);
+        // Same error, flying east: the 4 m north is what lies across.
+        assert!((ct([4.0, 0.0, 0.0, 0.0, 3.0, 2.0]) - 4.0).abs() < 1e-12);
+        // Holding a point: the whole horizontal error.
+        assert!((ct([4.0, 0.0, 0.0, 0.0, 3.0, 0.0]) - 5.0).abs() < 1e-12);
+        // On the track: rounding must not give the root of a negative number (NaN).
+        for (n, e) in [(0.1, 0.2), (0.3, 0.1), (7.0, -0.7)] {
+            assert!(ct([n, 0.0, 3.0 * n, e, 0.0, 3.0 * e]) < 1e-6);
+        }
+        assert_eq!(Formula::CrossTrack.apply(&[1.0; 5]), None);
+        assert_eq!(Formula::Difference.apply(&[3.0, 5.0]), Some(-2.0));
+        assert_eq!(Formula::Difference.apply(&[f64::INFINITY, 1.0]), None);
+    }
+
+    #[test]
+    fn derived_fields_combine_one_instant_and_use_each_input_once() {
+        let xtrack = DERIVED
+            .iter()
+            .position(|d| d.field == Field::XtrackError)
+            .unwrap();
+        // Gives one PSCN or PSCE record's (target, position, desired velocity).
+        let give = |d: &mut Deriver, t: f64, message: &str, values: [f64; 3]| {
+            let mut got = Vec::new();
+            for (key, di, i) in derived_inputs_named(Format::DataFlash, message) {
+                if di != xtrack {
+                    continue;
+                }
+                let k = ["TP", "P", "DV"]
+                    .iter()
+                    .position(|p| key.strip_prefix(p).is_some_and(|r| r.len() == 1))
+                    .unwrap();
+                d.give(di, i, t, values[k], &mut |f, v| got.push((f, v)));
+            }
+            got
+        };
+        let mut deriver = Deriver::new();
+        // North at one instant, east 0.1 s later: not one instant, nothing comes out.
+        assert!(give(&mut deriver, 1.0, "PSCN", [4.0, 0.0, 5.0]).is_empty());
+        assert!(give(&mut deriver, 1.1, "PSCE", [0.0, 3.0, 0.0]).is_empty());
+        // Both at 1.2 s (whichever comes first): one value, in the tlog's scale.
+        assert!(give(&mut deriver, 1.2, "PSCE", [0.0, 3.0, 0.0]).is_empty());
+        let got = give(&mut deriver, 1.2, "PSCN", [4.0, 0.0, 5.0]);
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].0, Field::XtrackError);
+        assert!((got[0].1 - 3.0 * XTRACK_AS_SENT).abs() < 1e-12);
+        // A lone east record at the next instant reuses nothing from the last one.
+        assert!(give(&mut deriver, 1.3, "PSCE", [0.0, 3.0, 0.0]).is_empty());
+    }
 
     #[test]
     fn every_mavlink_binding_is_emitted_by_the_visitor() {
