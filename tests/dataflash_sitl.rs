@@ -7,10 +7,17 @@
 //! - roll and pitch: 95 % of rows within 0.05 rad (≈ 3°), every row within 0.15 rad;
 //! - altitude above home: 95 % within 0.5 m, every row within 1 m;
 //! - throttle: 95 % within 2 percentage points, every row within 10;
-//! - EKF velocity test ratio: within 0.02 (it is logged in 0.01 steps).
+//! - EKF velocity test ratio: within 0.02 (it is logged in 0.01 steps);
+//! - the position controller's errors, derived from PSCD and PSCN/PSCE (see the mapping
+//!   table's `DERIVED`): 95 % of rows within one standard deviation of the field over the
+//!   built-in model's training rows (alt_error 0.040 m, xtrack_error 0.0015 in the tlog's
+//!   scale), so that the model reads a .bin row as it reads the tlog's; every row of
+//!   alt_error within 1 m (as relative_alt: the tumble), of xtrack_error within 0.003.
 //!
 //! Measured (README, "DataFlash logs"): normal_01 max 0.017 rad, 0.11 m, 2.1 %;
-//! motor_failure_crash_01 max 0.089 rad (the tumble), 0.50 m, 6.8 %.
+//! motor_failure_crash_01 max 0.089 rad (the tumble), 0.50 m, 6.8 %. alt_error p95 / max
+//! 0.0077 / 0.084 m and 0.0085 / 0.39 m; xtrack_error 0.00035 / 0.0010 and 0.00088 /
+//! 0.0014.
 //!
 //! Phases: same sequence, each boundary within 2 s.
 
@@ -77,12 +84,14 @@ fn compare(bin: &str, tlog: &str) {
     let by_t: std::collections::HashMap<i64, &Row> =
         t.iter().map(|r| (r.t.round() as i64, r)).collect();
     // EKF test ratios are logged in 0.01 steps (int16 ×100): within two steps.
-    let checks: [(Field, f64, f64); 5] = [
+    let checks: [(Field, f64, f64); 7] = [
         (Field::Roll, 0.05, 0.15),
         (Field::Pitch, 0.05, 0.15),
         (Field::RelativeAlt, 0.5, 1.0),
         (Field::Throttle, 2.0, 10.0),
         (Field::EkfVelVariance, 0.02, 0.02),
+        (Field::AltError, 0.04, 1.0),
+        (Field::XtrackError, 0.0015, 0.003),
     ];
     for (field, p95_tol, max_tol) in checks {
         let diffs: Vec<f64> = b
