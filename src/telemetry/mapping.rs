@@ -668,6 +668,20 @@ macro_rules! int {
     };
 }
 
+/// The six raw axes of an IMU message (RAW_IMU, SCALED_IMU2/3 share their names).
+macro_rules! imu_axes {
+    ($m:expr) => {
+        [
+            &mut $m.xacc,
+            &mut $m.yacc,
+            &mut $m.zacc,
+            &mut $m.xgyro,
+            &mut $m.ygyro,
+            &mut $m.zgyro,
+        ]
+    };
+}
+
 /// Writes one of the values [`visit_mavlink`] reads, by the same key: the table read
 /// backwards, for serving a log that is not MAVLink as MAVLink (`radd replay` of a .bin).
 /// `raw` is in the message's own unit (the table's scale undone); integers are rounded.
@@ -793,48 +807,9 @@ pub fn set_mavlink(msg: &mut MavMessage, key: &str, raw: f64) -> bool {
             "press_abs" => m.press_abs = f,
             _ => return false,
         },
-        M::RAW_IMU(m) => {
-            return set_imu(
-                key,
-                raw,
-                [
-                    &mut m.xacc,
-                    &mut m.yacc,
-                    &mut m.zacc,
-                    &mut m.xgyro,
-                    &mut m.ygyro,
-                    &mut m.zgyro,
-                ],
-            );
-        }
-        M::SCALED_IMU2(m) => {
-            return set_imu(
-                key,
-                raw,
-                [
-                    &mut m.xacc,
-                    &mut m.yacc,
-                    &mut m.zacc,
-                    &mut m.xgyro,
-                    &mut m.ygyro,
-                    &mut m.zgyro,
-                ],
-            );
-        }
-        M::SCALED_IMU3(m) => {
-            return set_imu(
-                key,
-                raw,
-                [
-                    &mut m.xacc,
-                    &mut m.yacc,
-                    &mut m.zacc,
-                    &mut m.xgyro,
-                    &mut m.ygyro,
-                    &mut m.zgyro,
-                ],
-            );
-        }
+        M::RAW_IMU(m) => return set_imu(key, raw, imu_axes!(m)),
+        M::SCALED_IMU2(m) => return set_imu(key, raw, imu_axes!(m)),
+        M::SCALED_IMU3(m) => return set_imu(key, raw, imu_axes!(m)),
         M::EKF_STATUS_REPORT(m) => match key {
             "flags" => m.flags = apm::EkfStatusFlags::from_bits_truncate(int!(raw, u16, 0)),
             "velocity_variance" => m.velocity_variance = f,
