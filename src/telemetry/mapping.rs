@@ -472,6 +472,34 @@ fn bit(set: bool) -> f64 {
     if set { 1.0 } else { 0.0 }
 }
 
+/// SYS_STATUS sensor bits and the row keys of their present / enabled / healthy bits,
+/// read by [`visit_mavlink`] and written by [`set_mavlink`].
+const SYS_STATUS_SENSORS: [(apm::MavSysStatusSensor, [&str; 3]); 5] = {
+    use apm::MavSysStatusSensor as S;
+    [
+        (
+            S::MAV_SYS_STATUS_SENSOR_3D_GYRO,
+            ["gyro_present", "gyro_enabled", "gyro_healthy"],
+        ),
+        (
+            S::MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+            ["accel_present", "accel_enabled", "accel_healthy"],
+        ),
+        (
+            S::MAV_SYS_STATUS_SENSOR_3D_MAG,
+            ["mag_present", "mag_enabled", "mag_healthy"],
+        ),
+        (
+            S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+            ["baro_present", "baro_enabled", "baro_healthy"],
+        ),
+        (
+            S::MAV_SYS_STATUS_SENSOR_GPS,
+            ["gps_present", "gps_enabled", "gps_healthy"],
+        ),
+    ]
+};
+
 /// Reads the values of the MAVLink messages the table names, by their MAVLink field names.
 pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) {
     use MavMessage as M;
@@ -525,7 +553,6 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
             emit("lon", m.lon as f64);
         }
         M::SYS_STATUS(m) => {
-            use apm::MavSysStatusSensor as S;
             if m.voltage_battery != u16::MAX {
                 emit("voltage_battery", m.voltage_battery as f64);
             }
@@ -536,47 +563,13 @@ pub fn visit_mavlink(msg: &MavMessage, emit: &mut dyn FnMut(&'static str, f64)) 
                 emit("battery_remaining", m.battery_remaining as f64);
             }
             let sets = [
-                (
-                    m.onboard_control_sensors_present,
-                    [
-                        "gyro_present",
-                        "accel_present",
-                        "mag_present",
-                        "baro_present",
-                        "gps_present",
-                    ],
-                ),
-                (
-                    m.onboard_control_sensors_enabled,
-                    [
-                        "gyro_enabled",
-                        "accel_enabled",
-                        "mag_enabled",
-                        "baro_enabled",
-                        "gps_enabled",
-                    ],
-                ),
-                (
-                    m.onboard_control_sensors_health,
-                    [
-                        "gyro_healthy",
-                        "accel_healthy",
-                        "mag_healthy",
-                        "baro_healthy",
-                        "gps_healthy",
-                    ],
-                ),
+                m.onboard_control_sensors_present,
+                m.onboard_control_sensors_enabled,
+                m.onboard_control_sensors_health,
             ];
-            let sensors = [
-                S::MAV_SYS_STATUS_SENSOR_3D_GYRO,
-                S::MAV_SYS_STATUS_SENSOR_3D_ACCEL,
-                S::MAV_SYS_STATUS_SENSOR_3D_MAG,
-                S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
-                S::MAV_SYS_STATUS_SENSOR_GPS,
-            ];
-            for (set, keys) in sets {
-                for (sensor, key) in sensors.iter().zip(keys) {
-                    emit(key, bit(set.contains(*sensor)));
+            for (sensor, keys) in SYS_STATUS_SENSORS {
+                for (set, key) in sets.iter().zip(keys) {
+                    emit(key, bit(set.contains(sensor)));
                 }
             }
         }
@@ -747,34 +740,28 @@ pub fn set_mavlink(msg: &mut MavMessage, key: &str, raw: f64) -> bool {
             "lon" => m.lon = int!(raw, i32, 0),
             _ => return false,
         },
-        M::SYS_STATUS(m) => {
-            use apm::MavSysStatusSensor as S;
-            match key {
-                "voltage_battery" => m.voltage_battery = int!(raw, u16, u16::MAX),
-                "current_battery" => m.current_battery = int!(raw, i16, -1),
-                "battery_remaining" => m.battery_remaining = int!(raw, i8, -1),
-                _ => {
-                    let Some((sensor, set)) = key.rsplit_once('_') else {
-                        return false;
-                    };
-                    let sensor = match sensor {
-                        "gyro" => S::MAV_SYS_STATUS_SENSOR_3D_GYRO,
-                        "accel" => S::MAV_SYS_STATUS_SENSOR_3D_ACCEL,
-                        "mag" => S::MAV_SYS_STATUS_SENSOR_3D_MAG,
-                        "baro" => S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
-                        "gps" => S::MAV_SYS_STATUS_SENSOR_GPS,
-                        _ => return false,
-                    };
-                    let bits = match set {
-                        "present" => &mut m.onboard_control_sensors_present,
-                        "enabled" => &mut m.onboard_control_sensors_enabled,
-                        "healthy" => &mut m.onboard_control_sensors_health,
-                        _ => return false,
-                    };
-                    bits.set(sensor, raw.is_finite() && raw != 0.0);
+        M::SYS_STATUS(m) => match key {
+            "voltage_battery" => m.voltage_battery = int!(raw, u16, u16::MAX),
+            "current_battery" => m.current_battery = int!(raw, i16, -1),
+            "battery_remaining" => m.battery_remaining = int!(raw, i8, -1),
+            _ => {
+                let Some((sensor, set)) = SYS_STATUS_SENSORS.iter().find_map(|(sensor, keys)| {
+                    keys.iter()
+                        .position(|k| *k == key)
+                        .map(|set| (*sensor, set))
+                }) else {
+                    return false;
+                };
+                let bits = [
+                    &mut m.onboard_control_sensors_present,
+                    &mut m.onboard_control_sensors_enabled,
+                    &mut m.onboard_control_sensors_health,
+                ];
+                if let Some(b) = bits.into_iter().nth(set) {
+                    b.set(sensor, raw.is_finite() && raw != 0.0);
                 }
             }
-        }
+        },
         M::VIBRATION(m) => match key {
             "vibration_x" => m.vibration_x = f,
             "vibration_y" => m.vibration_y = f,
