@@ -196,15 +196,6 @@ pub struct Assembler {
     texts: ChunkJoiner,
 }
 
-/// A vehicle text as an event sample. Lossy: one bad byte must not hide the rest of what
-/// the vehicle said.
-fn text_sample((severity, bytes): (u8, Vec<u8>)) -> Sample {
-    Sample::Text {
-        severity,
-        text: crate::text::sanitize_bytes(&bytes),
-    }
-}
-
 impl Assembler {
     pub fn new(config: AssemblerConfig) -> Assembler {
         let rate = if config.rate_hz.is_finite() && config.rate_hz > 0.0 {
@@ -276,7 +267,7 @@ impl Assembler {
         let mut cut = Vec::new();
         self.texts.flush(&mut cut);
         if let (Some(t), Some(recv_t)) = (self.clock.now, self.bucket.as_ref().map(|b| b.recv_t)) {
-            for s in cut.into_iter().map(text_sample) {
+            for s in cut {
                 self.apply(t, recv_t, s);
             }
         }
@@ -392,9 +383,7 @@ impl Assembler {
     #[allow(deprecated)]
     fn samples_of(&mut self, m: &TimedMessage, recv_s: f64, out: &mut Vec<Sample>) {
         let from_vehicle = self.is_vehicle(m);
-        let mut overdue = Vec::new();
-        self.texts.expire(recv_s, &mut overdue);
-        out.extend(overdue.into_iter().map(text_sample));
+        self.texts.expire(recv_s, out);
         let name = <MavMessage as mavlink::Message>::message_name(&m.msg);
         if from_vehicle {
             mapping::map_values(
@@ -423,9 +412,7 @@ impl Assembler {
                 ));
             }
             MavMessage::STATUSTEXT(st) if from_vehicle => {
-                let mut done = Vec::new();
-                self.texts.push(m.sysid, m.compid, st, recv_s, &mut done);
-                out.extend(done.into_iter().map(text_sample));
+                self.texts.push(m.sysid, m.compid, st, recv_s, out);
             }
             MavMessage::COMMAND_LONG(c) if !from_vehicle || self.vehicle.sysid.is_none() => {
                 let name = format!("{:?}", c.command);

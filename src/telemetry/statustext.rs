@@ -7,6 +7,8 @@
 
 use mavlink::dialects::ardupilotmega::STATUSTEXT_DATA;
 
+use super::assemble::Sample;
+
 /// Most bytes one joined text may hold: 256 chunks (chunk_seq is a u8) of 50 bytes.
 const MAX_BYTES: usize = 256 * 50;
 /// A text whose last chunk has not come within this long (receiver seconds) is given as
@@ -25,8 +27,8 @@ struct Partial {
     started_s: f64,
 }
 
-/// Joins the chunks of each sender's long texts; gives back whole texts (severity, raw
-/// bytes up to the first NUL), to be sanitised by the caller.
+/// Joins the chunks of each sender's long texts; gives back whole texts as
+/// [`Sample::Text`], sanitised.
 #[derive(Debug, Default)]
 pub struct ChunkJoiner {
     partial: Option<Partial>,
@@ -41,7 +43,7 @@ impl ChunkJoiner {
         compid: u8,
         st: &STATUSTEXT_DATA,
         recv_s: f64,
-        out: &mut Vec<(u8, Vec<u8>)>,
+        out: &mut Vec<Sample>,
     ) {
         let raw = &st.text[..];
         let end = raw.iter().position(|&b| b == 0);
@@ -49,7 +51,7 @@ impl ChunkJoiner {
         let severity = st.severity as u8;
         if st.id == 0 {
             self.flush(out);
-            out.push((severity, text.to_vec()));
+            out.push(text_sample(severity, text));
             return;
         }
         let source = (sysid, compid, st.id);
@@ -75,13 +77,13 @@ impl ChunkJoiner {
         partial.next_seq = seq + 1;
         if end.is_some() || partial.bytes.len() >= MAX_BYTES {
             if let Some(whole) = self.partial.take() {
-                out.push((whole.severity, whole.bytes));
+                out.push(text_sample(whole.severity, &whole.bytes));
             }
         }
     }
 
     /// Gives the text still being joined if its last chunk is overdue at `now_s`.
-    pub fn expire(&mut self, now_s: f64, out: &mut Vec<(u8, Vec<u8>)>) {
+    pub fn expire(&mut self, now_s: f64, out: &mut Vec<Sample>) {
         if self
             .partial
             .as_ref()
@@ -92,12 +94,20 @@ impl ChunkJoiner {
     }
 
     /// Gives the text still being joined, as far as it got (the stream ended).
-    pub fn flush(&mut self, out: &mut Vec<(u8, Vec<u8>)>) {
+    pub fn flush(&mut self, out: &mut Vec<Sample>) {
         if let Some(p) = self.partial.take() {
             let mut bytes = p.bytes;
             bytes.extend_from_slice(LOST);
-            out.push((p.severity, bytes));
+            out.push(text_sample(p.severity, &bytes));
         }
+    }
+}
+
+/// Lossy: one bad byte must not hide the rest of what the vehicle said.
+fn text_sample(severity: u8, bytes: &[u8]) -> Sample {
+    Sample::Text {
+        severity,
+        text: crate::text::sanitize_bytes(bytes),
     }
 }
 
@@ -107,9 +117,12 @@ mod tests {
     use crate::watch::statustext_chunks;
     use mavlink::dialects::ardupilotmega::MavSeverity;
 
-    fn texts(out: &[(u8, Vec<u8>)]) -> Vec<String> {
+    fn texts(out: &[Sample]) -> Vec<String> {
         out.iter()
-            .map(|(_, b)| String::from_utf8_lossy(b).into_owned())
+            .filter_map(|s| match s {
+                Sample::Text { text, .. } => Some(text.clone()),
+                _ => None,
+            })
             .collect()
     }
 
@@ -125,7 +138,10 @@ mod tests {
                 j.push(1, 191, &c, 0.0, &mut out);
             }
             assert_eq!(texts(&out), [text.to_string()], "{text}");
-            assert_eq!(out[0].0, MavSeverity::MAV_SEVERITY_WARNING as u8);
+            assert!(matches!(
+                out[0],
+                Sample::Text { severity, .. } if severity == MavSeverity::MAV_SEVERITY_WARNING as u8
+            ));
         }
     }
 
