@@ -118,14 +118,9 @@ impl Columns {
         squared.clear();
         squared.resize(self.n.div_ceil(LANES) * LANES, 0.0);
         block_least.clear();
-        let full_blocks = self.n / LANES;
         self.for_each_block(x, |b, block| {
             squared[b * LANES..(b + 1) * LANES].copy_from_slice(block);
-            block_least.push(if b < full_blocks {
-                least(block)
-            } else {
-                least(&block[..self.n - b * LANES])
-            });
+            block_least.push(least(&block[..LANES.min(self.n - b * LANES)]));
         });
         let nearest_core = least(&squared[..n_core.min(self.n)]);
         out.clear();
