@@ -323,6 +323,9 @@ pub const DERIVED: &[Derived] = &[
     },
 ];
 
+/// The most inputs a [`Formula`] takes.
+const MAX_INPUTS: usize = Formula::CrossTrack.arity();
+
 /// Records closer in time than this were written at one instant (one controller update
 /// writes PSCN and PSCE together; the fastest loop ArduPilot logs runs at 400 Hz, 2.5 ms).
 const SAME_INSTANT_S: f64 = 1e-3;
@@ -383,15 +386,15 @@ impl Deriver {
             return;
         };
         *slot = Some((t, value));
-        let mut values = Vec::with_capacity(slots.len());
-        for s in slots.iter() {
+        let mut values = [0.0; MAX_INPUTS];
+        for (s, v) in slots.iter().zip(values.iter_mut()) {
             match s {
-                Some((ts, v)) if (ts - t).abs() < SAME_INSTANT_S => values.push(*v),
+                Some((ts, given)) if (ts - t).abs() < SAME_INSTANT_S => *v = *given,
                 _ => return,
             }
         }
         slots.iter_mut().for_each(|s| *s = None);
-        if let Some(v) = def.formula.apply(&values) {
+        if let Some(v) = def.formula.apply(&values[..slots.len().min(MAX_INPUTS)]) {
             let v = v * def.scale;
             if v.is_finite() {
                 out(def.field, v);
