@@ -1,42 +1,16 @@
 //! The whole per-row path — rules, the five models, the vote, the matrix and the window —
 //! on real rows, in batch, on one core.
 
+mod common;
+
 use std::path::Path;
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use radd::engine::{Engine, EngineConfig};
-use radd::ingest::{self, OpenOptions};
-use radd::pipeline::{Item, RowStream};
-use radd::telemetry::{AssemblerConfig, Row};
+use radd::ensemble::read_flight;
+use radd::telemetry::Row;
 
-fn rows_of(path: &Path) -> Vec<Row> {
-    let source = ingest::open_file(path, &OpenOptions::default()).expect("open");
-    RowStream::new(source, AssemblerConfig::default())
-        .filter_map(|i| match i {
-            Item::Row(r) => Some(*r),
-            _ => None,
-        })
-        .collect()
-}
-
-/// This thread's CPU seconds (Linux, 10 ms ticks): the machine that runs the benchmarks
-/// is shared, so wall-clock figures overstate what one core costs.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/thread-self/stat").unwrap_or_default();
-    let fields: Vec<&str> = stat
-        .rsplit(')')
-        .next()
-        .unwrap_or("")
-        .split_whitespace()
-        .collect();
-    let tick = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    (tick(11) + tick(12)) / 100.0
-}
+use common::cpu_seconds;
 
 fn bench(c: &mut Criterion) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sitl");
@@ -48,7 +22,7 @@ fn bench(c: &mut Criterion) {
         "normal_05.tlog",
         "normal_17.tlog",
     ] {
-        rows.extend(rows_of(&dir.join(f)));
+        rows.extend(read_flight(&dir.join(f)).expect("fixture").rows);
     }
     let cfg = EngineConfig::default();
     let mut engine = Engine::new(&cfg).expect("engine");

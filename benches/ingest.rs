@@ -1,6 +1,8 @@
 //! tlog → rows on a fixture flight repeated to ≥ 100 MB, streamed through a reader that
 //! produces the repetitions on the fly (so memory cannot grow with the input's length).
 
+mod common;
+
 use std::io::Read;
 use std::sync::Arc;
 
@@ -8,6 +10,8 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use radd::ingest::tlog::TlogReader;
 use radd::pipeline::{Item, RowStream};
 use radd::telemetry::AssemblerConfig;
+
+use common::peak_rss_kib;
 
 const TARGET_BYTES: usize = 100 * 1024 * 1024;
 
@@ -32,17 +36,6 @@ impl Read for Repeat {
         }
         Ok(n)
     }
-}
-
-fn peak_rss_kib() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
-        })
-        .unwrap_or(0)
 }
 
 fn run(data: &Arc<[u8]>, times: usize) -> (u64, u64) {

@@ -10,6 +10,8 @@
 //! Targets (issue 5): one 200×60 frame ≤ 5 ms; opening such a log ready to scroll < 1 s;
 //! resident memory < 150 MB. Run: `cargo bench --bench tui`.
 
+mod common;
+
 use std::io::Read;
 use std::time::Instant;
 
@@ -22,6 +24,8 @@ use radd::tui::{App, Mode, Options, Theme, ui};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+
+use common::peak_rss_kib;
 
 const HOUR_ROWS: usize = 36_000;
 const RATE_HZ: f64 = 10.0;
@@ -158,17 +162,6 @@ fn open_hour_with(data: &'static [u8], mut judge: impl FnMut(Row) -> Judged) -> 
     app
 }
 
-fn vm_hwm_kb() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
-        })
-        .unwrap_or(0)
-}
-
 fn key(c: char) -> KeyEvent {
     KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE)
 }
@@ -232,7 +225,7 @@ fn main() {
     let t0 = Instant::now();
     let app = open_hour_engine(fixture());
     let open_s = t0.elapsed().as_secs_f64();
-    let hwm = vm_hwm_kb();
+    let hwm = peak_rss_kib();
     eprintln!(
         "tui: {} rows (1 h at 10 Hz) read, judged by the engine and loaded in {open_s:.3} s ({} anomalous, {} alerts); peak resident memory (VmHWM) {:.1} MB",
         app.len(),

@@ -3,26 +3,15 @@
 //! `cargo run --release --example ensemble_cpu_time`. Linux only (reads
 //! /proc/thread-self/stat, 10 ms ticks, so many rows are scored).
 
+#[path = "../benches/common/mod.rs"]
+mod common;
+
 use std::path::PathBuf;
 
 use radd::ensemble::{Model, read_flight};
 use radd::telemetry::Phase;
 
-fn cpu_seconds() -> f64 {
-    let s = std::fs::read_to_string("/proc/thread-self/stat").unwrap_or_default();
-    let f: Vec<&str> = s
-        .rsplit(')')
-        .next()
-        .unwrap_or("")
-        .split_whitespace()
-        .collect();
-    let tick = |i: usize| {
-        f.get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    (tick(11) + tick(12)) / 100.0
-}
+use common::cpu_seconds;
 
 fn main() -> anyhow::Result<()> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/sitl");
