@@ -21,11 +21,15 @@
 //!
 //! Phases: same sequence, each boundary within 2 s.
 
+mod common;
+
 use std::path::Path;
 
 use radd::ingest::{self, OpenOptions};
 use radd::pipeline::{Item, RowStream};
 use radd::telemetry::{AssemblerConfig, Field, Phase, Row};
+
+use common::phase_runs;
 
 fn rows(path: &str) -> Vec<Row> {
     let source = ingest::open_file(Path::new(path), &OpenOptions::default()).expect("opens");
@@ -38,17 +42,6 @@ fn rows(path: &str) -> Vec<Row> {
         .collect()
 }
 
-/// (phase, first row time) of each run of equal phases.
-fn phases(rows: &[Row]) -> Vec<(Phase, f64)> {
-    let mut out: Vec<(Phase, f64)> = Vec::new();
-    for r in rows {
-        if out.last().is_none_or(|(p, _)| *p != r.phase) {
-            out.push((r.phase, r.t));
-        }
-    }
-    out
-}
-
 fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[((v.len() - 1) as f64 * q).round() as usize]
@@ -57,8 +50,8 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
 fn compare(bin: &str, tlog: &str) {
     let b = rows(bin);
     let t = rows(tlog);
-    let pb = phases(&b);
-    let pt = phases(&t);
+    let pb = phase_runs(&b);
+    let pt = phase_runs(&t);
     // The DataFlash log starts when logging does (a few seconds after boot), so the
     // first INITIALISATION run starts later; every later boundary must agree.
     let names = |p: &[(Phase, f64)]| p.iter().map(|x| x.0).collect::<Vec<_>>();
@@ -139,7 +132,7 @@ fn crash_flight_bin_agrees_with_tlog() {
 #[test]
 fn dataflash_events_drive_the_phase_tracker() {
     let b = rows("fixtures/sitl/dataflash/normal_01.BIN");
-    let seq: Vec<Phase> = phases(&b).into_iter().map(|p| p.0).collect();
+    let seq: Vec<Phase> = phase_runs(&b).into_iter().map(|p| p.0).collect();
     use Phase::*;
     assert_eq!(
         seq,

@@ -4,22 +4,11 @@
 
 mod common;
 
-use common::{Flight, fixtures, flight, messages_of, rows_of};
+use common::{Flight, fixtures, flight, messages_of, phase_runs, rows_of};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use radd::telemetry::{Field, Phase, Row};
 
 const TOLERANCE_ROWS: f64 = 2.0;
-
-/// (phase, start time) of each run of equal phases.
-fn boundaries(rows: &[Row]) -> Vec<(Phase, f64)> {
-    let mut out: Vec<(Phase, f64)> = Vec::new();
-    for r in rows {
-        if out.last().is_none_or(|(p, _)| *p != r.phase) {
-            out.push((r.phase, r.t));
-        }
-    }
-    out
-}
 
 fn event_s(f: &Flight, event: &str) -> Vec<f64> {
     f.key_events
@@ -115,7 +104,7 @@ fn check_auto_mission(file: &str) {
     use Phase::*;
     let f = flight(file);
     let rows = rows_of(&fixtures().join("sitl").join(file));
-    let got = boundaries(&rows);
+    let got = phase_runs(&rows);
     assert_eq!(
         sequence(&got),
         vec![
@@ -171,7 +160,7 @@ fn check_guided_flight(file: &str) {
     use Phase::*;
     let f = flight(file);
     let rows = rows_of(&fixtures().join("sitl").join(file));
-    let got = boundaries(&rows);
+    let got = phase_runs(&rows);
     assert_eq!(
         sequence(&got),
         vec![Initialisation, Takeoff, Manual, Landing, Initialisation],
@@ -273,7 +262,7 @@ fn motor_failure_crash_01() {
     use Phase::*;
     let f = flight("motor_failure_crash_01.tlog");
     let rows = rows_of(&fixtures().join("sitl/motor_failure_crash_01.tlog"));
-    let got = boundaries(&rows);
+    let got = phase_runs(&rows);
     assert_eq!(
         sequence(&got),
         vec![Initialisation, Takeoff, OnMission, Initialisation],

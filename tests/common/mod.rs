@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use radd::ingest::{self, Event, OpenOptions, Source};
 use radd::pipeline::{Item, RowStream};
-use radd::telemetry::{AssemblerConfig, Row};
+use radd::telemetry::{AssemblerConfig, Phase, Row};
 use serde::Deserialize;
 
 #[derive(Debug, Deserialize)]
@@ -117,4 +117,15 @@ pub fn free_port() -> u16 {
         .local_addr()
         .unwrap()
         .port()
+}
+
+/// (phase, first row time) of each run of equal phases.
+pub fn phase_runs(rows: &[Row]) -> Vec<(Phase, f64)> {
+    let mut out: Vec<(Phase, f64)> = Vec::new();
+    for r in rows {
+        if out.last().is_none_or(|(p, _)| *p != r.phase) {
+            out.push((r.phase, r.t));
+        }
+    }
+    out
 }
