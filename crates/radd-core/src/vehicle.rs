@@ -568,6 +568,9 @@ pub fn kind_of_banner(text: &str) -> Option<(VehicleKind, MavType)> {
 /// little more than that counts the cells of any pack above 4.25·(N−1)/N V a cell.
 const CELL_DIVISOR_V: f64 = 4.25;
 
+/// Servo outputs a row carries (`servo1`…`servo8`).
+pub const ROW_SERVOS: usize = 8;
+
 /// Collects facts about the vehicle as they arrive and keeps the best of each.
 #[derive(Debug, Default)]
 pub struct IdentityTracker {
@@ -589,6 +592,22 @@ impl IdentityTracker {
 
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle
+    }
+
+    /// The row's servo fields (0-based, of the eight the row carries) that drive the
+    /// motors: the outputs SERVOn_FUNCTION names as motors, else the first `motors`
+    /// outputs (ArduPilot's default assignment). `None` when the motors are unknown or
+    /// some drive an output the row does not carry.
+    pub fn motor_servos(&self) -> Option<Vec<usize>> {
+        let named: Vec<usize> = (0..self.motor_outputs.len())
+            .filter(|&i| self.motor_outputs[i].is_some())
+            .collect();
+        let outputs = if named.is_empty() {
+            (0..usize::from(self.vehicle.motors?)).collect()
+        } else {
+            named
+        };
+        (!outputs.is_empty() && outputs.iter().all(|&i| i < ROW_SERVOS)).then_some(outputs)
     }
 
     /// Whether the identity changed since the last call.

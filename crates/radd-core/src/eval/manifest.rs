@@ -39,6 +39,12 @@ pub enum FaultKind {
     AccelFailure,
     SensorStuck,
     LinkLoss,
+    /// One motor stops (and the vehicle may crash).
+    MotorFailure,
+    /// The pack's voltage sags under load more than a healthy pack's.
+    BatterySag,
+    /// The control loops oscillate (a mis-tune).
+    Oscillation,
     Other,
 }
 
@@ -54,6 +60,9 @@ pub struct FlightEntry {
     /// The paper's convention: every row of this file counts as anomalous.
     #[serde(default)]
     pub whole_file: bool,
+    /// The airframe (e.g. `hexa`): `radd eval` sums each frame's flights on their own.
+    #[serde(default)]
+    pub frame: Option<String>,
     #[serde(rename = "fault", default)]
     pub faults: Vec<FaultWindow>,
 }

@@ -177,8 +177,28 @@ pub struct FlightReport {
     pub file: PathBuf,
     pub kind: FlightKind,
     pub held_out: bool,
+    pub frame: Option<String>,
     pub faults: Vec<FaultWindow>,
     pub scores: Vec<(String, Score)>,
+}
+
+/// The full method on one airframe's flights: what "leave one frame out" reports.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct FrameSummary {
+    pub frame: String,
+    /// Hours of the frame's counted normal flights, and the alerts raised on them.
+    pub normal_hours: f64,
+    pub normal_false_alarms: usize,
+    /// Alerts on the fault flights outside their fault windows.
+    pub fault_flight_false_alarms: usize,
+    /// Onset to first alert of each of the frame's faults (`None`: never alerted).
+    pub time_to_alert: Vec<Option<f64>>,
+}
+
+impl FrameSummary {
+    pub fn false_alarms_per_hour(&self) -> Option<f64> {
+        (self.normal_hours > 0.0).then(|| self.normal_false_alarms as f64 / self.normal_hours)
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -188,6 +208,8 @@ pub struct Report {
     /// Sum over the fault flights and the held-out normal flights (normal flights the
     /// model and rules were built from would flatter the false-alarm figures).
     pub overall: Vec<(String, Score)>,
+    /// Per airframe, for manifests that name frames, in the order first seen.
+    pub frames: Vec<FrameSummary>,
 }
 
 /// A flight of the manifest that could not be judged.
@@ -214,6 +236,7 @@ pub fn evaluate(
     let mut variants = vec![Variant::Full, Variant::RulesOnly, Variant::EnsembleOnly];
     variants.extend(models.iter().cloned().map(Variant::Model));
     let mut flights = Vec::new();
+    let mut frames: Vec<FrameSummary> = Vec::new();
     let mut overall: Vec<(String, Score)> = variants
         .iter()
         .map(|v| (v.name(), Score::default()))
@@ -233,11 +256,37 @@ pub fn evaluate(
             for ((_, total), (_, s)) in overall.iter_mut().zip(&scores) {
                 total.add(s);
             }
+            if let (Some(frame), Some((_, full))) = (&entry.frame, scores.first()) {
+                let at = match frames.iter().position(|f: &FrameSummary| &f.frame == frame) {
+                    Some(i) => i,
+                    None => {
+                        frames.push(FrameSummary {
+                            frame: frame.clone(),
+                            ..FrameSummary::default()
+                        });
+                        frames.len() - 1
+                    }
+                };
+                let summary = &mut frames[at];
+                match entry.kind {
+                    FlightKind::Normal => {
+                        summary.normal_hours += full.flight_hours;
+                        summary.normal_false_alarms += full.false_alarms;
+                    }
+                    FlightKind::Fault => {
+                        summary.fault_flight_false_alarms += full.false_alarms;
+                        summary
+                            .time_to_alert
+                            .extend(full.time_to_alert.iter().copied());
+                    }
+                }
+            }
         }
         flights.push(FlightReport {
             file: entry.file.clone(),
             kind: entry.kind,
             held_out: entry.held_out,
+            frame: entry.frame.clone(),
             faults: entry.faults.clone(),
             scores,
         });
@@ -246,6 +295,7 @@ pub fn evaluate(
         window,
         flights,
         overall,
+        frames,
     })
 }
 
@@ -285,6 +335,7 @@ mod tests {
             kind: FlightKind::Fault,
             held_out: false,
             whole_file: false,
+            frame: None,
             faults: vec![FaultWindow {
                 kind: FaultKind::Other,
                 onset: 10.0,
@@ -331,6 +382,7 @@ mod tests {
             kind: FlightKind::Normal,
             held_out: true,
             whole_file: false,
+            frame: None,
             faults: vec![],
         };
         let rows: Vec<Judged> = (0..3600)

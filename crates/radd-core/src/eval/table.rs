@@ -88,6 +88,29 @@ pub fn render_table(r: &Report) -> String {
             format!("{alerted}/{}", s.time_to_alert.len()),
         );
     }
+    if !r.frames.is_empty() {
+        let _ = writeln!(out);
+        let _ = writeln!(
+            out,
+            "{:<16} {:>9} {:>9} {:>8} {:>15} {:>10}  detect s",
+            "frame", "normal h", "normal FA", "FA/hour", "FA on fault fl.", "alerted"
+        );
+        for f in &r.frames {
+            let alerted = f.time_to_alert.iter().filter(|t| t.is_some()).count();
+            let _ = writeln!(
+                out,
+                "{:<16} {:>9.2} {:>9} {:>8} {:>15} {:>10}  {}",
+                f.frame,
+                f.normal_hours,
+                f.normal_false_alarms,
+                f.false_alarms_per_hour()
+                    .map_or("-".into(), |v| format!("{v:.1}")),
+                f.fault_flight_false_alarms,
+                format!("{alerted}/{}", f.time_to_alert.len()),
+                detect(&f.time_to_alert),
+            );
+        }
+    }
     out
 }
 

@@ -17,6 +17,7 @@ use std::collections::{HashMap, VecDeque};
 use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
 
 use super::clock::{Received, ReceiverClock, Tick, VehicleClock};
+use super::derived::Deriver;
 use super::field::{Combine, FIELDS, Field};
 use super::mapping::{self, Format};
 use super::row::{Latency, MessageGap, Row, TextEvent};
@@ -226,6 +227,7 @@ pub struct Assembler {
     /// is then not read for it.
     has_landed_state: bool,
     identity: IdentityTracker,
+    derived: Deriver,
     /// Fields whose last value carries over to later rows (home, mission item).
     sticky: Vec<(Field, f64)>,
     pending: HashMap<String, (f64, String, &'static str)>,
@@ -285,6 +287,7 @@ impl Assembler {
             landed: None,
             has_landed_state: false,
             identity: IdentityTracker::new(),
+            derived: Deriver::default(),
             sticky: Vec::new(),
             pending: HashMap::new(),
             last_seen: HashMap::new(),
@@ -751,6 +754,7 @@ impl Assembler {
     /// Data may be missing from here on: the next row gets `gap_before`.
     fn mark_gap(&mut self) {
         self.gap_next = true;
+        self.derived.reset();
     }
 
     /// Whether a command sent to system `target` is one the vehicle must answer: sent to
@@ -1052,6 +1056,12 @@ impl Assembler {
         }
         self.identity
             .battery(row.get(Field::BatteryVoltage), row.armed);
+        let motor_servos = self.identity.motor_servos();
+        self.derived.derive(
+            &mut row,
+            motor_servos.as_deref(),
+            self.identity.vehicle().cells,
+        );
         row.events = b.events;
         row.latencies = b.latencies;
         row.boot = b.boot;

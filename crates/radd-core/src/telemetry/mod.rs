@@ -2,6 +2,7 @@
 
 pub mod assemble;
 pub mod clock;
+pub mod derived;
 pub mod field;
 pub mod mapping;
 pub mod row;

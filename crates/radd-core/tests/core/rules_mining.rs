@@ -375,7 +375,7 @@ fn domain_rules_are_quiet_on_normal_flights() {
 pub fn report() {
     let builtin = RuleSet::builtin();
     let mined =
-        RuleSet::from_toml_str("copter.toml", radd_core::judge::rules::BUILTIN_COPTER).unwrap();
+        RuleSet::from_toml_str("copter.toml", radd_core::judge::rules::SITL_QUAD_COPTER).unwrap();
     for file in [
         "wind_strong_01.tlog",
         "wind_moderate_01.tlog",

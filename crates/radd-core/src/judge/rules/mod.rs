@@ -18,9 +18,14 @@ pub use model::{
 
 use crate::telemetry::Row;
 
-/// The rules radd ships with, embedded so it works with no rules file.
-pub const BUILTIN_COPTER: &str = include_str!("../../../rules/copter.toml");
+/// The rules radd ships with, embedded so it works with no rules file: what holds on any
+/// multirotor, and the domain rules.
+pub const BUILTIN_MULTIROTOR: &str = include_str!("../../../rules/multirotor.toml");
 pub const BUILTIN_DOMAIN: &str = include_str!("../../../rules/domain.toml");
+
+/// Range rules mined from the simulated quads of fixtures/sitl: absolute values true of
+/// that vehicle only, so not among the defaults (`--rules rules/copter.toml` or a profile).
+pub const SITL_QUAD_COPTER: &str = include_str!("../../../rules/copter.toml");
 
 /// Rules ready for checking.
 #[derive(Debug, Clone)]
@@ -74,7 +79,8 @@ impl RuleSet {
         file::parse(name, text).map(RuleSet::new)
     }
 
-    /// `rules/copter.toml` (mined from radd's normal SITL flights) plus `rules/domain.toml`.
+    /// The defaults: `rules/multirotor.toml` (what holds on any multirotor) plus
+    /// `rules/domain.toml`.
     ///
     /// # Panics
     /// Never for a build that passed its tests: both files are compiled in, and a test
@@ -82,7 +88,7 @@ impl RuleSet {
     pub fn builtin() -> RuleSet {
         let mut rules = Vec::new();
         for (name, text) in [
-            ("builtin:rules/copter.toml", BUILTIN_COPTER),
+            ("builtin:rules/multirotor.toml", BUILTIN_MULTIROTOR),
             ("builtin:rules/domain.toml", BUILTIN_DOMAIN),
         ] {
             // Both files are checked by the test suite; a broken embed is a build defect,

@@ -1,0 +1,302 @@
+//! Fields computed from other fields of the same row, each meaning the same on every
+//! multirotor whatever its size, frame or battery: errors against the autopilot's own
+//! targets, disagreement between redundant sensors, motor outputs relative to each other
+//! and to their range, volts per cell, and clipping as a rate. The bundled rules judge
+//! these; absolute values (PWM, pack voltage, current) are learnt per vehicle.
+
+use super::assemble::ground_distance_m;
+use super::field::Field;
+use super::row::Row;
+
+/// ArduPilot's motor output range in microseconds (MOT_PWM_MIN/MAX defaults): outputs
+/// are shown as a share of it.
+const PWM_MIN_US: f64 = 1000.0;
+const PWM_RANGE_US: f64 = 1000.0;
+
+/// What the derived fields need besides the row: the vehicle's motors and cells, and the
+/// previous row's clip counters.
+#[derive(Debug, Default)]
+pub struct Deriver {
+    /// Clip counters summed over the IMUs, with the row time they were read at.
+    last_clips: Option<(f64, f64)>,
+    pack: PackFit,
+    last_t: Option<f64>,
+}
+
+/// Seconds of flight the pack's voltage-against-current fit remembers: long enough to
+/// average over manoeuvres, short enough to follow the pack discharging.
+const PACK_MEMORY_S: f64 = 60.0;
+/// Seconds of flight before the fit is trusted.
+const PACK_WARMUP_S: f64 = 20.0;
+
+/// This flight's pack: volts per cell against current, fitted on the rows flown so far
+/// with exponential forgetting (a line whose slope is the internal resistance per cell).
+#[derive(Debug, Default, Clone, Copy)]
+struct PackFit {
+    weight: f64,
+    mean_i: f64,
+    mean_v: f64,
+    cov_vi: f64,
+    var_i: f64,
+    seconds: f64,
+}
+
+impl PackFit {
+    /// Volts per cell the fit expects at current `i`, once warmed up.
+    fn expected(&self, i: f64) -> Option<f64> {
+        if self.seconds < PACK_WARMUP_S {
+            return None;
+        }
+        // A sagging pack only loses voltage with current: a slope of the other sign
+        // is noise.
+        let r = if self.var_i > 1e-6 {
+            (-self.cov_vi / self.var_i).max(0.0)
+        } else {
+            0.0
+        };
+        Some(self.mean_v - r * (i - self.mean_i))
+    }
+
+    fn add(&mut self, i: f64, v: f64, dt: f64) {
+        let keep = (-dt / PACK_MEMORY_S).exp();
+        let w = self.weight * keep + 1.0;
+        let a = 1.0 / w;
+        let (di, dv) = (i - self.mean_i, v - self.mean_v);
+        self.mean_i += a * di;
+        self.mean_v += a * dv;
+        self.cov_vi = (1.0 - a) * (self.cov_vi + a * di * dv);
+        self.var_i = (1.0 - a) * (self.var_i + a * di * di);
+        self.weight = w;
+        self.seconds += dt;
+    }
+}
+
+impl Deriver {
+    /// A break in the stream (gap, reboot): counters read before it are not compared
+    /// with counters after it.
+    pub fn reset(&mut self) {
+        self.last_clips = None;
+        self.last_t = None;
+    }
+
+    /// A new flight (the vehicle landed or disarmed): the pack is judged afresh.
+    fn new_flight(&mut self) {
+        self.pack = PackFit::default();
+    }
+
+    /// Seconds since the previous row (one second when unknown).
+    fn period(&self, t: f64) -> f64 {
+        self.last_t
+            .map(|t0| t - t0)
+            .filter(|dt| *dt > 0.0 && *dt < 10.0)
+            .unwrap_or(1.0)
+    }
+
+    /// Fills the derived fields of `row`. `motor_servos` are the servo fields (0-based)
+    /// that drive motors, `cells` the pack's cells in series, when known.
+    pub fn derive(&mut self, row: &mut Row, motor_servos: Option<&[usize]>, cells: Option<u8>) {
+        let get = |f: Field| row.get(f);
+        let mut out: Vec<(Field, f64)> = Vec::with_capacity(9);
+        if let (Some(a), Some(t)) = (get(Field::Roll), get(Field::NavRoll)) {
+            out.push((Field::RollError, a - t));
+        }
+        if let (Some(a), Some(t)) = (get(Field::Pitch), get(Field::NavPitch)) {
+            out.push((Field::PitchError, a - t));
+        }
+        let imu = |fields: [Field; 6]| -> Option<f64> {
+            let v: Option<Vec<f64>> = fields.iter().map(|&f| get(f)).collect();
+            let v = v?;
+            Some(((v[0] - v[3]).powi(2) + (v[1] - v[4]).powi(2) + (v[2] - v[5]).powi(2)).sqrt())
+        };
+        if let Some(d) = imu([
+            Field::Accel0X,
+            Field::Accel0Y,
+            Field::Accel0Z,
+            Field::Accel1X,
+            Field::Accel1Y,
+            Field::Accel1Z,
+        ]) {
+            out.push((Field::AccelDisagreement, d));
+        }
+        if let Some(d) = imu([
+            Field::Gyro0X,
+            Field::Gyro0Y,
+            Field::Gyro0Z,
+            Field::Gyro1X,
+            Field::Gyro1Y,
+            Field::Gyro1Z,
+        ]) {
+            out.push((Field::GyroDisagreement, d));
+        }
+        let fix_3d = get(Field::FixType).is_some_and(|f| f >= 3.0);
+        if let (true, Some(glat), Some(glon), Some(lat), Some(lon)) = (
+            fix_3d,
+            get(Field::GpsLat),
+            get(Field::GpsLon),
+            get(Field::Lat),
+            get(Field::Lon),
+        ) {
+            if (glat != 0.0 || glon != 0.0) && (lat != 0.0 || lon != 0.0) {
+                out.push((Field::GpsOffset, ground_distance_m(glat, glon, lat, lon)));
+            }
+        }
+        // Disarmed motors sit at their minimum; the spread means nothing then.
+        if row.armed == Some(true) {
+            if let Some(servos) = motor_servos {
+                let outputs: Option<Vec<f64>> = servos
+                    .iter()
+                    .map(|&i| get(SERVOS[i]).filter(|v| *v > 0.0))
+                    .map(|v| v.map(|us| (us - PWM_MIN_US) / PWM_RANGE_US * 100.0))
+                    .collect();
+                if let Some(outputs) = outputs.filter(|o| o.len() >= 2) {
+                    let max = outputs.iter().copied().fold(f64::MIN, f64::max);
+                    let min = outputs.iter().copied().fold(f64::MAX, f64::min);
+                    out.push((Field::MotorMax, max));
+                    out.push((Field::MotorSpread, max - min));
+                }
+            }
+        }
+        if let (Some(v), Some(c)) = (get(Field::BatteryVoltage), cells.filter(|c| *c > 0)) {
+            let per_cell = v / f64::from(c);
+            out.push((Field::VoltsPerCell, per_cell));
+            let flying = row.armed == Some(true) && get(Field::Landed) == Some(0.0);
+            match (flying, get(Field::BatteryCurrent)) {
+                (true, Some(i)) if i >= 0.0 => {
+                    if let Some(expected) = self.pack.expected(i) {
+                        out.push((Field::CellSag, expected - per_cell));
+                    }
+                    self.pack.add(i, per_cell, self.period(row.t));
+                }
+                (false, _) => self.new_flight(),
+                _ => {}
+            }
+        }
+        self.last_t = Some(row.t);
+        let clips = [Field::Clipping0, Field::Clipping1, Field::Clipping2]
+            .iter()
+            .filter_map(|&f| get(f))
+            .reduce(|a, b| a + b);
+        if let Some(c) = clips {
+            if let Some((t0, c0)) = self.last_clips {
+                let dt = row.t - t0;
+                // A counter that went down was reset (a reboot the stream did not mark).
+                if dt > 0.0 && c >= c0 {
+                    out.push((Field::ClipRate, (c - c0) / dt));
+                }
+            }
+            self.last_clips = Some((row.t, c));
+        }
+        for (f, v) in out {
+            if v.is_finite() {
+                row.set(f, v);
+            }
+        }
+    }
+}
+
+const SERVOS: [Field; 8] = [
+    Field::Servo1,
+    Field::Servo2,
+    Field::Servo3,
+    Field::Servo4,
+    Field::Servo5,
+    Field::Servo6,
+    Field::Servo7,
+    Field::Servo8,
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64, values: &[(Field, f64)]) -> Row {
+        let mut r = Row::empty(t);
+        r.armed = Some(true);
+        for &(f, v) in values {
+            r.set(f, v);
+        }
+        r
+    }
+
+    #[test]
+    fn motors_relative_to_each_other_and_the_range() {
+        let mut d = Deriver::default();
+        let mut r = row(
+            0.0,
+            &[
+                (Field::Servo1, 2000.0),
+                (Field::Servo2, 1500.0),
+                (Field::Servo3, 1400.0),
+                (Field::Servo4, 1500.0),
+                // A camera trigger on output 7 is not a motor.
+                (Field::Servo7, 1900.0),
+            ],
+        );
+        d.derive(&mut r, Some(&[0, 1, 2, 3]), Some(4));
+        assert_eq!(r.get(Field::MotorMax), Some(100.0));
+        assert_eq!(r.get(Field::MotorSpread), Some(60.0));
+        // No voltage, no volts per cell.
+        assert_eq!(r.get(Field::VoltsPerCell), None);
+        let mut idle = row(1.0, &[(Field::Servo1, 1500.0), (Field::Servo2, 0.0)]);
+        d.derive(&mut idle, Some(&[0, 1]), None);
+        assert_eq!(
+            idle.get(Field::MotorSpread),
+            None,
+            "an output at 0 is not driven"
+        );
+    }
+
+    #[test]
+    fn disarmed_motors_are_not_judged() {
+        let mut d = Deriver::default();
+        let mut r = row(0.0, &[(Field::Servo1, 1000.0), (Field::Servo2, 1000.0)]);
+        r.armed = Some(false);
+        d.derive(&mut r, Some(&[0, 1]), None);
+        assert_eq!(r.get(Field::MotorSpread), None);
+    }
+
+    #[test]
+    fn clipping_as_a_rate_across_rows_and_not_across_a_break() {
+        let mut d = Deriver::default();
+        let mut a = row(0.0, &[(Field::Clipping0, 10.0), (Field::Clipping1, 2.0)]);
+        d.derive(&mut a, None, None);
+        assert_eq!(a.get(Field::ClipRate), None);
+        let mut b = row(2.0, &[(Field::Clipping0, 14.0), (Field::Clipping1, 4.0)]);
+        d.derive(&mut b, None, None);
+        assert_eq!(b.get(Field::ClipRate), Some(3.0));
+        d.reset();
+        let mut c = row(3.0, &[(Field::Clipping0, 100.0)]);
+        d.derive(&mut c, None, None);
+        assert_eq!(c.get(Field::ClipRate), None);
+    }
+
+    #[test]
+    fn errors_disagreements_and_cells() {
+        let mut d = Deriver::default();
+        let mut r = row(
+            0.0,
+            &[
+                (Field::Roll, 0.30),
+                (Field::NavRoll, 0.10),
+                (Field::Accel0X, 1.0),
+                (Field::Accel0Y, 0.0),
+                (Field::Accel0Z, -9.8),
+                (Field::Accel1X, 1.0),
+                (Field::Accel1Y, 3.0),
+                (Field::Accel1Z, -5.8),
+                (Field::BatteryVoltage, 15.2),
+                (Field::FixType, 3.0),
+                (Field::GpsLat, 51.0),
+                (Field::GpsLon, 0.0),
+                (Field::Lat, 51.0),
+                (Field::Lon, 0.0),
+            ],
+        );
+        d.derive(&mut r, None, Some(4));
+        assert!((r.get(Field::RollError).unwrap_or(f64::NAN) - 0.2).abs() < 1e-12);
+        assert_eq!(r.get(Field::AccelDisagreement), Some(5.0));
+        assert_eq!(r.get(Field::GyroDisagreement), None);
+        assert_eq!(r.get(Field::VoltsPerCell), Some(3.8));
+        assert_eq!(r.get(Field::GpsOffset), Some(0.0));
+    }
+}
