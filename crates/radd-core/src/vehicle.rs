@@ -32,6 +32,22 @@ pub enum VehicleKind {
 }
 
 impl VehicleKind {
+    pub const ALL: [VehicleKind; 8] = [
+        VehicleKind::Multirotor,
+        VehicleKind::Helicopter,
+        VehicleKind::Plane,
+        VehicleKind::Rover,
+        VehicleKind::Boat,
+        VehicleKind::Submarine,
+        VehicleKind::Other,
+        VehicleKind::Unknown,
+    ];
+
+    /// The kind [`VehicleKind::name`] names.
+    pub fn from_name(name: &str) -> Option<VehicleKind> {
+        VehicleKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             VehicleKind::Multirotor => "multirotor",

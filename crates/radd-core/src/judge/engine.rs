@@ -54,6 +54,8 @@ pub enum EngineError {
 /// Judges rows one by one: the rules and the ensemble, combined by the decision matrix.
 pub struct Judge {
     rules: RuleSet,
+    /// The rules that hold for the vehicle told of ([`RuleSet::for_vehicle`]).
+    vehicle_rules: Option<RuleSet>,
     scorer: Scorer<Arc<Model>>,
     vehicle: Option<Vehicle>,
 }
@@ -78,6 +80,7 @@ impl Judge {
     pub fn with(rules: RuleSet, model: Arc<Model>) -> Judge {
         Judge {
             rules,
+            vehicle_rules: None,
             scorer: Scorer::new(model),
             vehicle: None,
         }
@@ -87,6 +90,10 @@ impl Judge {
     /// built-in ensemble learnt ArduCopter quadcopters: a vehicle known not to be a
     /// multirotor is not scored by it.
     pub fn set_vehicle(&mut self, vehicle: &Vehicle) {
+        let known = self.vehicle.as_ref().map(|v| v.kind);
+        if known != Some(vehicle.kind) {
+            self.vehicle_rules = Some(self.rules.for_vehicle(vehicle.kind));
+        }
         self.vehicle = Some(vehicle.clone());
     }
 
@@ -116,7 +123,11 @@ impl Judge {
     }
 
     pub fn judge(&mut self, row: Row) -> Judged {
-        let check = self.rules.check(&row);
+        let check = self
+            .vehicle_rules
+            .as_ref()
+            .unwrap_or(&self.rules)
+            .check(&row);
         let verdict = match self.model_not_applicable() {
             Some(reason) => Verdict {
                 votes: Vec::new(),

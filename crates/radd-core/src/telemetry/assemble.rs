@@ -17,7 +17,7 @@ use std::collections::{HashMap, VecDeque};
 use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
 
 use super::clock::{Received, ReceiverClock, Tick, VehicleClock};
-use super::derived::Deriver;
+use super::derived::{Deriver, ground_distance_m};
 use super::field::{Combine, FIELDS, Field};
 use super::mapping::{self, Format};
 use super::row::{Latency, MessageGap, Row, TextEvent};
@@ -673,6 +673,7 @@ impl Assembler {
     /// A new boot: nothing the vehicle said before it describes the vehicle after it.
     fn reset_for_new_boot(&mut self) {
         self.mark_gap();
+        self.derived = Deriver::default();
         self.mode = None;
         self.armed = None;
         self.armed_by = None;
@@ -1117,15 +1118,6 @@ fn landed_of_status(kind: VehicleKind, hb: &apm::HEARTBEAT_DATA) -> Option<Sampl
         _ => return None,
     };
     Some(Sample::Landed(landed))
-}
-
-/// Distance on the ground between two WGS-84 points, metres (equirectangular: exact
-/// enough within the few kilometres a multicopter flies from home).
-pub fn ground_distance_m(lat: f64, lon: f64, lat0: f64, lon0: f64) -> f64 {
-    const R: f64 = 6_371_000.0;
-    let x = (lon - lon0).to_radians() * f64::midpoint(lat, lat0).to_radians().cos();
-    let y = (lat - lat0).to_radians();
-    R * x.hypot(y)
 }
 
 #[cfg(test)]

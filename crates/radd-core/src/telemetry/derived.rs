@@ -4,9 +4,27 @@
 //! and to their range, volts per cell, and clipping as a rate. The bundled rules judge
 //! these; absolute values (PWM, pack voltage, current) are learnt per vehicle.
 
-use super::assemble::ground_distance_m;
 use super::field::Field;
 use super::row::Row;
+
+/// The fields this module fills, worked out from other fields of the row.
+pub const DERIVED: &[Field] = &[
+    Field::RollError,
+    Field::PitchError,
+    Field::AccelDisagreement,
+    Field::GyroDisagreement,
+    Field::GpsOffset,
+    Field::MotorMax,
+    Field::MotorSpread,
+    Field::VoltsPerCell,
+    Field::CellSag,
+    Field::ClipRate,
+];
+
+/// The derived fields that also depend on earlier rows (a fit over the flight, a
+/// counter's increase): a stream that lost rows, or was joined late, gives them other
+/// values for a while than the whole log does.
+pub const FROM_EARLIER_ROWS: &[Field] = &[Field::CellSag, Field::ClipRate];
 
 /// ArduPilot's motor output range in microseconds (MOT_PWM_MIN/MAX defaults): outputs
 /// are shown as a share of it.
@@ -21,6 +39,9 @@ pub struct Deriver {
     last_clips: Option<(f64, f64)>,
     pack: PackFit,
     last_t: Option<f64>,
+    /// The pack's cells, taken from the vehicle at this boot's first armed row: before
+    /// it, and after a reboot (perhaps on another pack), nothing is per cell.
+    cells: Option<u8>,
 }
 
 /// Seconds of flight the pack's voltage-against-current fit remembers: long enough to
@@ -72,8 +93,8 @@ impl PackFit {
 }
 
 impl Deriver {
-    /// A break in the stream (gap, reboot): counters read before it are not compared
-    /// with counters after it.
+    /// A break in the stream (a gap): counters read before it are not compared with
+    /// counters after it. The pack is the same one.
     pub fn reset(&mut self) {
         self.last_clips = None;
         self.last_t = None;
@@ -93,7 +114,8 @@ impl Deriver {
     }
 
     /// Fills the derived fields of `row`. `motor_servos` are the servo fields (0-based)
-    /// that drive motors, `cells` the pack's cells in series, when known.
+    /// that drive motors, `cells` the pack's cells in series as the vehicle's identity
+    /// knows them.
     pub fn derive(&mut self, row: &mut Row, motor_servos: Option<&[usize]>, cells: Option<u8>) {
         let get = |f: Field| row.get(f);
         let mut out: Vec<(Field, f64)> = Vec::with_capacity(9);
@@ -156,7 +178,10 @@ impl Deriver {
                 }
             }
         }
-        if let (Some(v), Some(c)) = (get(Field::BatteryVoltage), cells.filter(|c| *c > 0)) {
+        if row.armed == Some(true) && self.cells.is_none() {
+            self.cells = cells.filter(|c| *c > 0);
+        }
+        if let (Some(v), Some(c)) = (get(Field::BatteryVoltage), self.cells) {
             let per_cell = v / f64::from(c);
             out.push((Field::VoltsPerCell, per_cell));
             let flying = row.armed == Some(true) && get(Field::Landed) == Some(0.0);
@@ -192,6 +217,15 @@ impl Deriver {
             }
         }
     }
+}
+
+/// Distance on the ground between two WGS-84 points, metres (equirectangular: exact
+/// enough within the few kilometres a multicopter flies from home).
+pub fn ground_distance_m(lat: f64, lon: f64, lat0: f64, lon0: f64) -> f64 {
+    const R: f64 = 6_371_000.0;
+    let x = (lon - lon0).to_radians() * f64::midpoint(lat, lat0).to_radians().cos();
+    let y = (lat - lat0).to_radians();
+    R * x.hypot(y)
 }
 
 const SERVOS: [Field; 8] = [
@@ -294,7 +328,7 @@ mod tests {
         );
         d.derive(&mut r, None, Some(4));
         assert!((r.get(Field::RollError).unwrap_or(f64::NAN) - 0.2).abs() < 1e-12);
-        assert_eq!(r.get(Field::AccelDisagreement), Some(5.0));
+        assert!((r.get(Field::AccelDisagreement).unwrap_or(f64::NAN) - 5.0).abs() < 1e-9);
         assert_eq!(r.get(Field::GyroDisagreement), None);
         assert_eq!(r.get(Field::VoltsPerCell), Some(3.8));
         assert_eq!(r.get(Field::GpsOffset), Some(0.0));

@@ -1,32 +1,98 @@
-//! The full method on the fixture flights, through the same engine `radd check` runs, with
-//! the bundled rules and model: an alert within 5 s of every fault's onset (the moderate
-//! wind aside — see README), and no alert at all on the normal flights kept out of the
-//! bundled rules and model.
+//! The method on the fixture flights, through the same engine `radd check` runs.
+//!
+//! With the defaults (rules that hold on any multirotor, chosen on the quads of
+//! fixtures/sitl): not one alert on any normal flight of any frame, the frames of
+//! fixtures/frames.toml all held out, and an alert within 3 s of every fault that shows in
+//! a universal quantity. With the SITL quad's own rules and model (what `radd learn`
+//! makes of a vehicle): an alert within 5 s of each of its faults (the moderate wind
+//! aside), and no alert on its held-out normal flights.
 
 use crate::common;
 
-use radd_core::eval::{self, FlightKind};
+use radd_core::eval::{self, FaultKind, FlightKind, Report};
 use radd_core::judge::engine::{EngineConfig, judge_file};
 
-#[test]
-fn alerts_within_5_s_of_onset_and_quiet_held_out_flights() {
-    let manifest = common::root().join("fixtures/manifest.toml");
+fn evaluate(manifest: &str, cfg: &EngineConfig) -> Report {
+    let manifest = common::root().join(manifest);
     let (m, base) = eval::load_manifest(&manifest).expect("manifest");
-    let cfg = EngineConfig::default();
-    let report = eval::evaluate(&m, &base, cfg.window, 1.0, &[], |p| {
-        judge_file(p, &cfg, 1.0, |_| {})
+    eval::evaluate(&m, &base, cfg.window, 1.0, &[], |p| {
+        judge_file(p, cfg, 1.0, |_| {})
     })
-    .expect("eval");
+    .expect("eval")
+}
+
+/// Faults a universal quantity shows: motors, attitude, the autopilot's health bits, the
+/// pack. A degraded motor an octa compensates for, a mis-tune and the winds need what a
+/// vehicle's own profile learns.
+fn seen_by_defaults(kind: FaultKind) -> bool {
+    matches!(
+        kind,
+        FaultKind::MotorFailure
+            | FaultKind::MotorFailureCrash
+            | FaultKind::BaroFailure
+            | FaultKind::BatterySag
+    )
+}
+
+#[test]
+fn defaults_are_quiet_on_every_frame_and_alert_within_3_s() {
+    let cfg = EngineConfig::default();
+    let mut faults = 0;
+    let mut normals = 0;
+    for manifest in ["fixtures/manifest.toml", "fixtures/frames.toml"] {
+        let report = evaluate(manifest, &cfg);
+        for f in &report.flights {
+            let (variant, rules) = &f.scores[1];
+            assert_eq!(variant, "rules only");
+            let name = f.file.display().to_string();
+            match f.kind {
+                FlightKind::Normal => {
+                    assert_eq!(rules.false_alarms, 0, "{name}: an alert on a normal flight");
+                    normals += 1;
+                }
+                FlightKind::Fault => {
+                    assert_eq!(rules.false_alarms, 0, "{name}: alerts outside the fault");
+                    for (w, t) in f.faults.iter().zip(&rules.time_to_alert) {
+                        if !seen_by_defaults(w.kind) {
+                            continue;
+                        }
+                        let t = t.unwrap_or_else(|| {
+                            panic!("{name}: no alert for the {:?} fault", w.kind)
+                        });
+                        assert!(t <= 3.0, "{name}: first alert {t:.1} s after the onset");
+                        faults += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(faults, 5, "crash, quad baro, hexa motor, hexa baro, 4S sag");
+    assert_eq!(
+        normals, 29,
+        "21 normal flights of the SITL quads, 8 of other frames"
+    );
+}
+
+#[test]
+fn the_sitl_quads_own_rules_and_model_alert_within_5_s() {
+    let root = common::root();
+    let cfg = EngineConfig {
+        rules: vec![
+            root.join("rules/multirotor.toml"),
+            root.join("rules/domain.toml"),
+            root.join("rules/copter.toml"),
+        ],
+        model: Some(root.join("crates/radd-core/src/judge/ensemble/default_model.json")),
+        ..EngineConfig::default()
+    };
+    let report = evaluate("fixtures/manifest.toml", &cfg);
     let mut checked_faults = 0;
     let mut checked_normals = 0;
     for f in &report.flights {
         let (_, full) = &f.scores[0];
         let name = f.file.display().to_string();
         match f.kind {
-            FlightKind::Fault
-                if f.faults
-                    .iter()
-                    .any(|w| w.kind == eval::FaultKind::WindModerate) => {}
+            FlightKind::Fault if f.faults.iter().any(|w| w.kind == FaultKind::WindModerate) => {}
             FlightKind::Fault => {
                 for (w, t) in f.faults.iter().zip(&full.time_to_alert) {
                     let t = t.unwrap_or_else(|| {

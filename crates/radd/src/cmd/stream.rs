@@ -87,7 +87,7 @@ pub fn report_note(note: &Note) {
     }
 }
 
-/// The one line that names a vehicle radd's copter rules and model do not fit.
+/// The one line that names a vehicle radd's multirotor rules and model do not fit.
 pub fn vehicle_line(v: &Vehicle) -> Option<String> {
     match v.kind {
         VehicleKind::Multirotor | VehicleKind::Unknown => None,
@@ -98,8 +98,8 @@ pub fn vehicle_line(v: &Vehicle) -> Option<String> {
                 .or_else(|| v.mav_type_name())
                 .unwrap_or_else(|| "vehicle".into());
             Some(format!(
-                "{name} ({}): judged by the health, EKF, battery-per-cell, vibration and link rules only; the copter rules and model do not apply",
-                v.kind
+                "{name} ({kind}): judged only by the rules that hold for a {kind} (sensor health, link, commands); the multirotor rules and the model do not apply",
+                kind = v.kind
             ))
         }
     }

@@ -15,6 +15,7 @@ use serde_json::Value;
 
 use crate::common;
 use crate::support::{Running, json_lines, path_str, peer, radd_json, rows, wait_until};
+use radd_core::telemetry::derived;
 
 /// Serves `flight` from `from` to `to` s (log time) at 4×, on `port`; `hold`: seconds the
 /// connection then stays open and silent.
@@ -110,6 +111,12 @@ fn a_link_that_drops_mid_row_comes_back_after_20_s_with_no_row_mixed_and_no_fals
             .chain(b["values"].as_object().unwrap())
             .map(|(k, _)| k.clone())
             .filter(|k| !k.starts_with("home_") && !k.starts_with("mission_"))
+            // A fit over the flight's earlier rows has seen fewer of them live.
+            .filter(|k| {
+                !derived::FROM_EARLIER_ROWS
+                    .iter()
+                    .any(|f| f.name() == k.as_str())
+            })
             .filter(|k| a["values"][k] != b["values"][k])
             .collect();
         for k in ["phase", "mode", "armed"] {

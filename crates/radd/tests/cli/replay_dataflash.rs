@@ -26,6 +26,7 @@ use mavlink::dialects::ardupilotmega::MavMessage;
 use radd_core::event::Event;
 use radd_core::event::Sample;
 use radd_core::source::{Source, dataflash::DataFlashSource};
+use radd_core::telemetry::derived;
 use radd_core::telemetry::field::{Combine, Field};
 use radd_core::telemetry::mapping::{self, BINDINGS, Format};
 use serde_json::Value;
@@ -261,6 +262,9 @@ fn assert_same_rows(live: &[Value], file: &[Value], bin: &Path) -> HashMap<Field
                 (Field::HomeDist, _) => 1e-6,
                 // Carried by EXTENDED_SYS_STATE, worked out again by the same tracker.
                 (Field::Landed, _) => 0.0,
+                // Worked out again by the client from the fields carried (checked
+                // themselves), which MAVLink may carry as 0 where the log had none.
+                (f, _) if derived::DERIVED.contains(&f) => continue,
                 (_, Carried::Not) => {
                     assert_eq!(got, None, "{name} has no MAVLink carrier, at t={t}");
                     continue;

@@ -279,18 +279,62 @@ fn heartbeat_gap_and_guards() {
     r.set(Field::RelativeAlt, 120.5);
     assert_eq!(ids(&r, &set), vec!["domain.altitude-limit"]);
     r.set(Field::RelativeAlt, 50.0);
+}
 
-    // The battery floor is strict: at the floor is already too low.
-    r.set(Field::BatteryVoltage, 10.51);
-    assert!(ids(&r, &set).is_empty());
-    r.set(Field::BatteryVoltage, 10.5);
-    assert_eq!(ids(&r, &set), vec!["domain.battery-floor"]);
+fn multirotor() -> RuleSet {
+    RuleSet::from_toml_str(
+        "multirotor.toml",
+        radd_core::judge::rules::BUILTIN_MULTIROTOR,
+    )
+    .unwrap()
 }
 
 #[test]
-fn builtin_rules_load_and_cover_every_mined_phase() {
+fn multirotor_rules_judge_relative_quantities_in_the_air_and_only_on_multirotors() {
+    let set = multirotor();
+    let mut r = Row::empty(0.0);
+    r.armed = Some(true);
+    r.set(Field::Landed, 0.0);
+    // The battery floor is strict: at the floor is already too low, whatever the pack.
+    r.set(Field::VoltsPerCell, 3.51);
+    assert!(ids(&r, &set).is_empty());
+    r.set(Field::VoltsPerCell, 3.5);
+    assert_eq!(ids(&r, &set), vec!["multirotor.battery-per-cell"]);
+    r.set(Field::VoltsPerCell, 3.9);
+    r.set(Field::MotorMax, 95.0);
+    r.set(Field::MotorSpread, 60.0);
+    assert_eq!(
+        ids(&r, &set),
+        vec!["multirotor.motor-ceiling", "multirotor.motor-spread"]
+    );
+    // On the ground the motors are not judged (spool-up, a tip-over after landing).
+    r.set(Field::Landed, 1.0);
+    assert!(ids(&r, &set).is_empty());
+    r.set(Field::Landed, 0.0);
+    r.set(Field::MotorMax, 60.0);
+    r.set(Field::MotorSpread, 10.0);
+    r.set(Field::RollError, -0.4);
+    assert_eq!(ids(&r, &set), vec!["multirotor.roll-tracking"]);
+    // A submarine is not judged by them at all.
+    let sub = set.for_vehicle(radd_core::vehicle::VehicleKind::Submarine);
+    assert!(sub.is_empty(), "{} rules left", sub.len());
+    let unknown = set.for_vehicle(radd_core::vehicle::VehicleKind::Unknown);
+    assert_eq!(unknown.len(), set.len());
+}
+
+#[test]
+fn builtin_rules_are_the_multirotor_and_domain_files() {
     let set = RuleSet::builtin();
-    assert!(set.len() > 100);
+    let loaded = RuleSet::load(&[
+        common::at("rules/multirotor.toml"),
+        common::at("rules/domain.toml"),
+    ])
+    .unwrap();
+    assert_eq!(loaded.len(), set.len());
+    // Every default holds in any phase: nothing is mined per phase of one vehicle.
+    assert!(set.rules().iter().all(|r| r.scope == Scope::Universal));
+    // The SITL quad's mined rules still load, for its profile and the paper's comparison.
+    let quad = RuleSet::load(&[common::at("rules/copter.toml")]).unwrap();
     for p in [
         Phase::Initialisation,
         Phase::Takeoff,
@@ -299,16 +343,10 @@ fn builtin_rules_load_and_cover_every_mined_phase() {
         Phase::Landing,
     ] {
         assert!(
-            set.rules().iter().any(|r| r.scope == Scope::Phase(p)),
+            quad.rules().iter().any(|r| r.scope == Scope::Phase(p)),
             "{p}"
         );
     }
-    let loaded = RuleSet::load(&[
-        common::at("rules/copter.toml"),
-        common::at("rules/domain.toml"),
-    ])
-    .unwrap();
-    assert_eq!(loaded.len(), set.len());
 }
 
 /// `file:line:col: message` of the first problem.

@@ -20,7 +20,7 @@ fn check(path: &str) -> (Vec<serde_json::Value>, String) {
 }
 
 #[test]
-fn ardusub_logs_are_named_once_and_get_no_copter_model() {
+fn ardusub_logs_are_named_once_and_get_no_multirotor_rules_or_model() {
     for path in [
         "fixtures/real/ardusub-small.tlog",
         "fixtures/real/ardusub-small.BIN",
@@ -34,7 +34,7 @@ fn ardusub_logs_are_named_once_and_get_no_copter_model() {
             .collect();
         assert_eq!(named.len(), 1, "{path}: {stderr}");
         assert!(
-            named[0].contains("the copter rules and model do not apply"),
+            named[0].contains("the multirotor rules and the model do not apply"),
             "{path}: {}",
             named[0]
         );
@@ -53,6 +53,21 @@ fn ardusub_logs_are_named_once_and_get_no_copter_model() {
             assert_eq!(r["votes"], serde_json::json!([]), "{path}: {r}");
         }
         assert!(known <= 2, "{path}: known from row {known}");
+        // No alert storm: the multirotor rules and the GPS rules do not judge a sub.
+        let raised: Vec<&serde_json::Value> = rows
+            .iter()
+            .filter(|r| r["type"] == "alert" && r["kind"] == "window" && r["state"] == "raised")
+            .collect();
+        assert!(raised.len() <= 1, "{path}: {raised:?}");
+        for r in &rows {
+            for v in r["violations"].as_array().into_iter().flatten() {
+                let rule = v["rule"].as_str().unwrap_or_default();
+                assert!(
+                    !rule.starts_with("multirotor.") && !rule.starts_with("domain.gps"),
+                    "{path}: {rule} judged a submarine"
+                );
+            }
+        }
     }
 }
 

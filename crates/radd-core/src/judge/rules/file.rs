@@ -7,7 +7,7 @@
 //! field = "throttle"               # or latency = { request = "COMMAND_LONG", response = "COMMAND_ACK" }, or gap = "HEARTBEAT"
 //! min = 31.0                       # min/max: inclusive; above/below: strict; equals: equality
 //! max = 100.0
-//! when = { armed = true }          # optional guard; field = "baro_present", equals = 1 also possible
+//! when = { armed = true }          # optional guard; field = "baro_present", equals = 1 and vehicles = ["multirotor"] also possible
 //! severity = "warning"             # info | warning | critical
 //! sentence = "{subject} {distance} {unit} {direction} {bound} {unit}{while}"   # optional
 //! domain = { by = "radd maintainers", why = "…" }    # or mined = { rows, flights, support, confidence }
@@ -126,6 +126,7 @@ struct RawLatency {
 #[serde(deny_unknown_fields)]
 struct RawGuard {
     armed: Option<bool>,
+    vehicles: Option<Vec<Spanned<String>>>,
     field: Option<Spanned<String>>,
     equals: Option<f64>,
 }
@@ -399,6 +400,23 @@ fn rule_from_raw(
         let span = w.span();
         let w = w.into_inner();
         guard.armed = w.armed;
+        for v in w.vehicles.iter().flatten() {
+            match crate::vehicle::VehicleKind::from_name(v.get_ref()) {
+                Some(kind) => guard.vehicles.push(kind),
+                None => cx.err(
+                    v.span().start,
+                    format!(
+                        "unknown vehicle kind `{}` in `when` (known: {})",
+                        v.get_ref(),
+                        crate::vehicle::VehicleKind::ALL
+                            .iter()
+                            .map(|k| k.name())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ),
+            }
+        }
         match (w.field, w.equals) {
             (Some(f), Some(v)) => match Field::from_name(f.get_ref()) {
                 Some(field) => guard.field = Some((field, v)),

@@ -106,6 +106,22 @@ impl RuleSet {
         &self.rules
     }
 
+    /// The rules that hold for a kind of vehicle (`when.vehicles`); all of them while the
+    /// kind is unknown.
+    #[must_use]
+    pub fn for_vehicle(&self, kind: crate::vehicle::VehicleKind) -> RuleSet {
+        if kind == crate::vehicle::VehicleKind::Unknown {
+            return self.clone();
+        }
+        RuleSet::new(
+            self.rules
+                .iter()
+                .filter(|r| r.guard.vehicles.is_empty() || r.guard.vehicles.contains(&kind))
+                .cloned()
+                .collect(),
+        )
+    }
+
     pub fn len(&self) -> usize {
         self.rules.len()
     }

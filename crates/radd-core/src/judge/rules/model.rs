@@ -186,6 +186,9 @@ pub struct Guard {
     pub armed: Option<bool>,
     /// Only while this field has this value (e.g. `baro_present` = 1).
     pub field: Option<(Field, f64)>,
+    /// Only on these kinds of vehicle (empty: on every kind). A vehicle not yet known is
+    /// judged by every rule.
+    pub vehicles: Vec<crate::vehicle::VehicleKind>,
 }
 
 /// File-wide facts about a mining run, shared by every rule it produced.
