@@ -162,7 +162,11 @@ impl PhaseTracker {
         match prev {
             Initialisation => Takeoff,
             Takeoff => {
-                if auto && self.takeoff_item_done(row) {
+                // Without mission progress in the input (the paper's CSV), the takeoff
+                // item is done when the climb levels off, as in a piloted takeoff.
+                let no_progress = row.get(Field::MissionSeq).is_none()
+                    && row.get(Field::MissionReached).is_none();
+                if auto && (self.takeoff_item_done(row) || (no_progress && self.levelled(row))) {
                     self.takeoff_done = true;
                     return OnMission;
                 }

@@ -441,7 +441,7 @@ pub enum ArmedBy {
     Motors,
     /// The input's own `armed` column (CSV).
     Column,
-    /// No armed column (the paper's CSV): from mode, throttle and altitude.
+    /// No armed column (the paper's CSV): from the throttle, 0 % while disarmed.
     FlightData,
 }
 
@@ -466,7 +466,7 @@ impl ArmedBy {
             ArmedBy::InferredFromArm => "inferred from an arm",
             ArmedBy::Motors => "motor outputs",
             ArmedBy::Column => "armed column",
-            ArmedBy::FlightData => "mode, throttle and altitude",
+            ArmedBy::FlightData => "throttle",
         }
     }
 
@@ -491,7 +491,7 @@ impl ArmedBy {
             }
             ArmedBy::Column => "the file's armed column",
             ArmedBy::FlightData => {
-                "mode, throttle and altitude (the file has no armed column): inferred"
+                "the throttle (the file has no armed column): armed while above 0 %"
             }
         }
     }

@@ -11,6 +11,7 @@ use std::sync::{Arc, Mutex};
 use super::{Input, Source};
 use crate::event::{Event, Location, Problem, SourceStats};
 use crate::telemetry::{Field, Phase, Row};
+use crate::vehicle::ArmedBy;
 
 /// Longest line accepted; a longer one is reported and skipped without being buffered.
 pub const MAX_RECORD_BYTES: usize = 1 << 20;
@@ -92,13 +93,27 @@ impl<R: Read> Read for BoundedLines<R> {
 }
 
 enum Column {
-    Field(Field),
+    /// A row field, and the factor that turns the column's unit into the field's.
+    Field(Field, f64),
     Time,
     ClockTime,
     Mode,
     Phase,
     Armed,
     Ignored,
+}
+
+/// The factor from a column of the paper's CSV (a `time_stamp` column) to radd's unit.
+/// The paper's recorder wrote most MAVLink values as sent — GLOBAL_POSITION_INT's
+/// altitude in millimetres and velocities in cm/s, NAV_CONTROLLER_OUTPUT's desired
+/// attitude in degrees — and the others (attitude, lat/lon, VFR_HUD) already scaled.
+fn paper_unit(field: Field) -> f64 {
+    match field {
+        Field::RelativeAlt | Field::AltMsl => 1e-3,
+        Field::Vx | Field::Vy | Field::Vz => 1e-2,
+        Field::NavRoll | Field::NavPitch => std::f64::consts::PI / 180.0,
+        _ => 1.0,
+    }
 }
 
 /// Reads the CSV from any reader; a file is [`CsvSource`].
@@ -115,6 +130,9 @@ pub struct CsvReader<R> {
     record: csv::ByteRecord,
     finished: bool,
     pending: VecDeque<Event>,
+    /// The file has an `armed` column; without one the armed state is read from the
+    /// throttle.
+    has_armed: bool,
 }
 
 pub type CsvSource = CsvReader<Input>;
@@ -151,6 +169,9 @@ impl<R: Read> CsvReader<R> {
             })?
             .clone();
         let mut ignored = Vec::new();
+        let papers = headers
+            .iter()
+            .any(|h| h == b"time_stamp" || h == b"timestamp");
         let columns = headers
             .iter()
             .map(|h| {
@@ -162,7 +183,7 @@ impl<R: Read> CsvReader<R> {
                     "PHASE" | "phase" => Column::Phase,
                     "armed" => Column::Armed,
                     other => match Field::from_name(other) {
-                        Some(f) => Column::Field(f),
+                        Some(f) => Column::Field(f, if papers { paper_unit(f) } else { 1.0 }),
                         None => {
                             ignored.push(crate::text::sanitize(other));
                             Column::Ignored
@@ -171,7 +192,7 @@ impl<R: Read> CsvReader<R> {
                 }
             })
             .collect::<Vec<_>>();
-        if !columns.iter().any(|c| matches!(c, Column::Field(_))) {
+        if !columns.iter().any(|c| matches!(c, Column::Field(..))) {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
                 "not a telemetry log: the CSV header names no column radd knows (expected e.g. roll,pitch,yaw,…)",
@@ -182,6 +203,7 @@ impl<R: Read> CsvReader<R> {
             at: Location::Line(1),
             what: format!("columns radd does not use: {}", ignored.join(", ")),
         });
+        let has_armed = columns.iter().any(|c| matches!(c, Column::Armed));
         Ok(CsvReader {
             origin,
             reader,
@@ -195,6 +217,7 @@ impl<R: Read> CsvReader<R> {
             record: csv::ByteRecord::new(),
             finished: false,
             pending: VecDeque::new(),
+            has_armed,
         })
     }
 
@@ -251,8 +274,8 @@ impl<R: Read> CsvReader<R> {
                 continue;
             }
             match col {
-                Column::Field(f) => match text.parse::<f64>() {
-                    Ok(v) if v.is_finite() => row.set(*f, v),
+                Column::Field(f, scale) => match text.parse::<f64>() {
+                    Ok(v) if v.is_finite() => row.set(*f, v * scale),
                     _ => problems.push(self.problem(
                         line,
                         format!(
@@ -304,11 +327,20 @@ impl<R: Read> CsvReader<R> {
                     row.armed = matches!(text, "1" | "true" | "True" | "TRUE")
                         .then_some(true)
                         .or(Some(false));
+                    row.armed_by = Some(ArmedBy::Column);
                 }
                 Column::Ignored => {}
             }
         }
         self.record = record;
+        if !self.has_armed {
+            // ArduPilot reports 0 % throttle while disarmed, and spins the motors at
+            // once when armed: without an armed column the throttle says it.
+            if let Some(throttle) = row.get(Field::Throttle) {
+                row.armed = Some(throttle > 0.0);
+                row.armed_by = Some(ArmedBy::FlightData);
+            }
+        }
         (row, problems)
     }
 }

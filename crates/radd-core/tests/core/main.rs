@@ -18,6 +18,7 @@ mod fuzz_regressions;
 mod layers;
 mod live_links;
 mod live_serial;
+mod paper_csv;
 mod phases;
 mod phases_flights;
 mod registry;
