@@ -88,8 +88,7 @@ fn a_flight_in_the_papers_csv_format_reads_in_radds_units_with_its_phases() {
     let first = tlog.first().map_or(0.0, |r| r.t);
     let start = |runs: &[(Phase, f64)], p: Phase| {
         runs.iter()
-            .find(|(q, _)| *q == p)
-            .map(|(_, t)| *t)
+            .find_map(|(q, t)| (*q == p).then_some(*t))
             .unwrap_or_else(|| panic!("no {p} in {runs:?}"))
     };
     for p in [Phase::Takeoff, Phase::OnMission] {
