@@ -24,7 +24,14 @@ fn bench(c: &mut Criterion) {
     ] {
         rows.extend(read_flight(&dir.join(f)).expect("fixture").rows);
     }
-    let cfg = EngineConfig::default();
+    // The engine as it judges with a model: the built-in rules and the built-in model.
+    let cfg = EngineConfig {
+        model: Some(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("src/judge/ensemble/default_model.json"),
+        ),
+        ..EngineConfig::default()
+    };
     let mut engine = Engine::new(&cfg).expect("engine");
     // CPU time of several rounds: the machine is shared, and a round that another job
     // slowed down says nothing about the code, so the median and best are reported.

@@ -87,6 +87,7 @@ fn bench(c: &mut Criterion) {
                 name: format!("normal_{:02}", i + 1),
                 rows: r.clone(),
                 problems: Vec::new(),
+                vehicle: radd_core::vehicle::Vehicle::default(),
             })
             .collect();
         b.iter(|| Model::train(black_box(&f), &TrainConfig::default(), "").unwrap());

@@ -229,6 +229,8 @@ pub struct Flight {
     pub name: String,
     pub rows: Vec<Row>,
     pub problems: Vec<String>,
+    /// The vehicle as the whole log described it.
+    pub vehicle: Vehicle,
 }
 
 /// A flight that could not be read.
@@ -281,5 +283,6 @@ pub fn read_flight(path: &Path) -> Result<Flight, ReadError> {
         name: path.display().to_string(),
         rows,
         problems,
+        vehicle: stream.vehicle().clone(),
     })
 }

@@ -147,13 +147,10 @@ fn open_hour(data: &'static [u8]) -> App {
 
 /// The same, judged by radd's engine with its built-in rules and model.
 fn open_hour_engine(data: &'static [u8]) -> App {
-    let mut engine =
-        radd_core::judge::engine::Judge::new(&radd_core::judge::engine::EngineConfig {
-            rules: Vec::new(),
-            model: None,
-            window: radd_core::judge::window::default_window(),
-        })
-        .expect("built-in engine");
+    let mut engine = radd_core::judge::engine::Judge::with(
+        radd_core::judge::rules::RuleSet::builtin(),
+        Some(radd_core::judge::ensemble::Model::builtin()),
+    );
     open_hour_with(data, move |row| engine.judge(row))
 }
 

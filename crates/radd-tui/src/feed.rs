@@ -51,7 +51,11 @@ impl Feed {
 pub trait RowJudge: Send + 'static {
     fn judge(&mut self, row: Row) -> Judged;
     /// The stream said who the vehicle is (before the row that first reflects it).
-    fn set_vehicle(&mut self, _vehicle: &Vehicle) {}
+    /// Returns a line for the screen's problems when it changes how rows are judged (a
+    /// profile set aside).
+    fn set_vehicle(&mut self, _vehicle: &Vehicle) -> Option<String> {
+        None
+    }
 }
 
 impl<F: FnMut(Row) -> Judged + Send + 'static> RowJudge for F {
@@ -65,8 +69,8 @@ impl RowJudge for Judge {
         Judge::judge(self, row)
     }
 
-    fn set_vehicle(&mut self, vehicle: &Vehicle) {
-        Judge::set_vehicle(self, vehicle);
+    fn set_vehicle(&mut self, vehicle: &Vehicle) -> Option<String> {
+        Judge::set_vehicle(self, vehicle)
     }
 }
 
@@ -95,7 +99,9 @@ pub fn judge_source(
                 &stop,
                 |row| {
                     if let Some(v) = vehicle.take() {
-                        judge.set_vehicle(&v);
+                        if let Some(line) = judge.set_vehicle(&v) {
+                            tx.send(Feed::Link(Link::Problem(line)))?;
+                        }
                     }
                     tx.send(Feed::Row(Box::new(judge.judge(row))))
                 },

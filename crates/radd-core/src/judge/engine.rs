@@ -8,6 +8,7 @@ use std::sync::Arc;
 use super::ensemble::model::{Model, ModelError, Scorer};
 use super::ensemble::vote::Verdict;
 use super::matrix::{self, Cell, Decision, Judged};
+use super::profile::{Profile, ProfileError};
 use super::rules::{RowCheck, RuleFileError, RuleSet};
 use super::window::{self, Alert, Change, Window, WindowConfig};
 use crate::source::{self, OpenError, OpenOptions};
@@ -23,8 +24,11 @@ use crate::vehicle::{Vehicle, VehicleKind};
 pub struct EngineConfig {
     /// Rules files; empty means the built-in rules (mined copter rules and domain rules).
     pub rules: Vec<PathBuf>,
-    /// A model file; `None` means the built-in model.
+    /// A model file; `None` (and no profile) means no ensemble: the rules alone judge.
     pub model: Option<PathBuf>,
+    /// A vehicle profile ([`Profile`]): its rules are checked besides `rules`, and its
+    /// model is the ensemble, while the vehicle matches it. Not with `model`.
+    pub profile: Option<PathBuf>,
     pub window: WindowConfig,
 }
 
@@ -33,6 +37,7 @@ impl Default for EngineConfig {
         EngineConfig {
             rules: Vec::new(),
             model: None,
+            profile: None,
             window: window::default_window(),
         }
     }
@@ -46,48 +51,118 @@ pub enum EngineError {
     #[error(transparent)]
     Model(#[from] ModelError),
     #[error(transparent)]
+    Profile(#[from] ProfileError),
+    #[error("a model and a profile were both given; a profile carries its own model")]
+    ModelAndProfile,
+    #[error("{profile}: rule id `{id}` is also in the rules given")]
+    ProfileRuleId { profile: String, id: String },
+    #[error(transparent)]
     Open(#[from] OpenError),
     #[error("{}: no rows could be read", .0.display())]
     NoRows(PathBuf),
 }
 
-/// Judges rows one by one: the rules and the ensemble, combined by the decision matrix.
-pub struct Judge {
+/// Why a row has no votes when no ensemble was given (`Decision::not_scored`).
+pub const NO_ENSEMBLE: &str =
+    "no ensemble: the defaults judge by rules; `radd learn` makes a vehicle profile with one";
+
+/// Why a row has no votes when the profile given was set aside for this vehicle.
+pub const PROFILE_SET_ASIDE: &str =
+    "the profile does not fit this vehicle: the defaults judge by rules";
+
+/// A profile the judge holds: its rules joined to the defaults, and its model.
+struct ProfileJudge {
+    profile: Arc<Profile>,
+    /// The defaults' rules and the profile's, checked together.
     rules: RuleSet,
     scorer: Scorer<Arc<Model>>,
+    /// Why the profile was set aside for the vehicle judged, once it was.
+    set_aside: Option<String>,
+}
+
+/// Judges rows one by one: the rules and the ensemble, combined by the decision matrix.
+pub struct Judge {
+    /// The defaults: the built-in rules or the rules files given.
+    rules: RuleSet,
+    /// The model given by itself (`--model`).
+    scorer: Option<Scorer<Arc<Model>>>,
+    profile: Option<ProfileJudge>,
     vehicle: Option<Vehicle>,
 }
 
 impl Judge {
     /// # Errors
-    /// A rules file or the model file cannot be read or is invalid.
+    /// A rules file, the model file or the profile cannot be read or is invalid, or both a
+    /// model and a profile are given.
     pub fn new(cfg: &EngineConfig) -> Result<Judge, EngineError> {
         let rules = if cfg.rules.is_empty() {
             RuleSet::builtin()
         } else {
             RuleSet::load(&cfg.rules)?
         };
-        let model = match &cfg.model {
-            None => Model::builtin(),
-            Some(path) => Arc::new(Model::load(path)?),
-        };
-        Ok(Judge::with(rules, model))
+        match (&cfg.model, &cfg.profile) {
+            (Some(_), Some(_)) => Err(EngineError::ModelAndProfile),
+            (None, Some(path)) => Judge::with_profile(rules, Arc::new(Profile::load(path)?)),
+            (Some(path), None) => Ok(Judge::with(rules, Some(Arc::new(Model::load(path)?)))),
+            (None, None) => Ok(Judge::with(rules, None)),
+        }
     }
 
-    /// A judge of rules and a model already loaded (one model may serve many judges).
-    pub fn with(rules: RuleSet, model: Arc<Model>) -> Judge {
+    /// A judge of rules and a model already loaded (one model may serve many judges);
+    /// with no model the rules alone judge.
+    pub fn with(rules: RuleSet, model: Option<Arc<Model>>) -> Judge {
         Judge {
             rules,
-            scorer: Scorer::new(model),
+            scorer: model.map(Scorer::new),
+            profile: None,
             vehicle: None,
         }
     }
 
-    /// Tells the judge which vehicle it judges (the stream's [`Note::Vehicle`]). The
-    /// built-in ensemble learnt ArduCopter quadcopters: a vehicle known not to be a
-    /// multirotor is not scored by it.
-    pub fn set_vehicle(&mut self, vehicle: &Vehicle) {
+    /// A judge of the default rules plus a profile (its rules and its model).
+    ///
+    /// # Errors
+    /// A profile rule has the id of one of `rules`.
+    pub fn with_profile(rules: RuleSet, profile: Arc<Profile>) -> Result<Judge, EngineError> {
+        let mut joined = rules.rules().to_vec();
+        for r in profile.rules.rules() {
+            if rules.rules().iter().any(|d| d.id == r.id) {
+                return Err(EngineError::ProfileRuleId {
+                    profile: profile.name.clone(),
+                    id: r.id.clone(),
+                });
+            }
+            joined.push(r.clone());
+        }
+        Ok(Judge {
+            rules,
+            scorer: None,
+            profile: Some(ProfileJudge {
+                rules: RuleSet::new(joined),
+                scorer: Scorer::new(Arc::clone(&profile.model)),
+                profile,
+                set_aside: None,
+            }),
+            vehicle: None,
+        })
+    }
+
+    /// Tells the judge which vehicle it judges (the stream's [`Note::Vehicle`]). A model
+    /// given by itself is not applied to a vehicle known not to be a multirotor (the
+    /// ensembles radd trains learn multirotors); a profile is set aside for a vehicle that
+    /// is not the one it was learnt on. Returns the one line that says a profile was set
+    /// aside, when this vehicle made it so.
+    pub fn set_vehicle(&mut self, vehicle: &Vehicle) -> Option<String> {
         self.vehicle = Some(vehicle.clone());
+        let p = self.profile.as_mut()?;
+        if p.set_aside.is_some() {
+            // Set aside for good: a vehicle that once did not match is not the one.
+            return None;
+        }
+        p.profile.mismatch(vehicle)?;
+        let line = p.profile.set_aside_line(vehicle);
+        p.set_aside = Some(line.clone());
+        Some(line)
     }
 
     /// The vehicle the judge was told of, if any.
@@ -102,29 +177,57 @@ impl Judge {
             .then(|| format!("the ensemble learnt multirotors; this vehicle is a {kind}"))
     }
 
+    /// The profile in use: given, and not set aside.
+    fn active_profile(&self) -> Option<&ProfileJudge> {
+        self.profile.as_ref().filter(|p| p.set_aside.is_none())
+    }
+
+    /// The rules checked now: the defaults, and the profile's while it applies.
     pub fn rules(&self) -> &RuleSet {
-        &self.rules
+        self.active_profile().map_or(&self.rules, |p| &p.rules)
     }
 
-    pub fn model(&self) -> &Arc<Model> {
-        self.scorer.model()
+    /// The ensemble's model, if there is one (given, or the profile's).
+    pub fn model(&self) -> Option<&Arc<Model>> {
+        match &self.profile {
+            Some(p) => Some(p.scorer.model()),
+            None => self.scorer.as_ref().map(Scorer::model),
+        }
     }
 
-    /// The ensemble's detector names, in vote order.
+    /// The profile given, if any (whether or not it was set aside).
+    pub fn profile(&self) -> Option<&Arc<Profile>> {
+        self.profile.as_ref().map(|p| &p.profile)
+    }
+
+    /// The ensemble's detector names, in vote order; empty with no ensemble.
     pub fn model_names(&self) -> Vec<String> {
-        self.model().detector_names()
+        self.model().map(|m| m.detector_names()).unwrap_or_default()
     }
 
     pub fn judge(&mut self, row: Row) -> Judged {
-        let check = self.rules.check(&row);
-        let verdict = match self.model_not_applicable() {
-            Some(reason) => Verdict {
-                votes: Vec::new(),
-                anomalous: false,
-                not_scored: Some(reason),
-                top_feature: None,
-            },
-            None => self.scorer.score(&row),
+        let not_scored = |reason: String| Verdict {
+            votes: Vec::new(),
+            anomalous: false,
+            not_scored: Some(reason),
+            top_feature: None,
+        };
+        let (check, verdict) = match &mut self.profile {
+            Some(p) if p.set_aside.is_none() => (p.rules.check(&row), p.scorer.score(&row)),
+            Some(_) => (
+                self.rules.check(&row),
+                not_scored(PROFILE_SET_ASIDE.to_string()),
+            ),
+            None => {
+                let check = self.rules.check(&row);
+                let why_not = self.model_not_applicable();
+                let verdict = match (&mut self.scorer, why_not) {
+                    (None, _) => not_scored(NO_ENSEMBLE.to_string()),
+                    (Some(_), Some(reason)) => not_scored(reason),
+                    (Some(scorer), None) => scorer.score(&row),
+                };
+                (check, verdict)
+            }
         };
         let decision = decision_of(&check, &verdict);
         Judged { row, decision }
@@ -169,8 +272,8 @@ impl Engine {
     }
 
     /// As [`Judge::set_vehicle`].
-    pub fn set_vehicle(&mut self, vehicle: &Vehicle) {
-        self.judge.set_vehicle(vehicle);
+    pub fn set_vehicle(&mut self, vehicle: &Vehicle) -> Option<String> {
+        self.judge.set_vehicle(vehicle)
     }
 
     /// Judges a row and moves the window; returns the alert raised or cleared by it.
@@ -205,8 +308,10 @@ pub fn judge_file(
     path: &Path,
     cfg: &EngineConfig,
     rate_hz: f64,
-    mut on_problem: impl FnMut(&str),
+    on_problem: impl FnMut(&str),
 ) -> Result<Vec<Judged>, EngineError> {
+    // Both the rows (a profile set aside) and the notes report problems.
+    let on_problem = std::cell::RefCell::new(on_problem);
     let mut judge = Judge::new(cfg)?;
     let source = source::open_file(path, &OpenOptions::default())?;
     let mut stream = RowStream::new(
@@ -225,15 +330,17 @@ pub fn judge_file(
         &never,
         |row| {
             if let Some(v) = vehicle.take() {
-                judge.set_vehicle(&v);
+                if let Some(line) = judge.set_vehicle(&v) {
+                    (on_problem.borrow_mut())(&line);
+                }
             }
             out.push(judge.judge(row));
             Ok::<(), EngineError>(())
         },
         |note| {
             match note {
-                Note::Problem(p) => on_problem(&p.to_string()),
-                Note::Clock(text) => on_problem(&text),
+                Note::Problem(p) => (on_problem.borrow_mut())(&p.to_string()),
+                Note::Clock(text) => (on_problem.borrow_mut())(&text),
                 Note::Vehicle(v) => vehicle.set(Some(*v)),
                 // A file has no link; its silences are alerts, which eval does not score.
                 Note::Connected(_) | Note::Gap(_) | Note::Silence(..) | Note::LinkLost(_) => {}

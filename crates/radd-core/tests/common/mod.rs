@@ -58,6 +58,12 @@ pub fn root() -> PathBuf {
         .map_or_else(|| crate_dir.to_path_buf(), Path::to_path_buf)
 }
 
+/// The built-in model's file (the SITL quads' ensemble), for tests that judge with it:
+/// no model is applied unless one is given.
+pub fn builtin_model() -> PathBuf {
+    root().join("crates/radd-core/src/judge/ensemble/default_model.json")
+}
+
 pub fn fixtures() -> PathBuf {
     root().join("fixtures")
 }

@@ -12,7 +12,10 @@ use radd_core::judge::engine::{EngineConfig, judge_file};
 fn alerts_within_5_s_of_onset_and_quiet_held_out_flights() {
     let manifest = common::root().join("fixtures/manifest.toml");
     let (m, base) = eval::load_manifest(&manifest).expect("manifest");
-    let cfg = EngineConfig::default();
+    let cfg = EngineConfig {
+        model: Some(common::builtin_model()),
+        ..EngineConfig::default()
+    };
     let report = eval::evaluate(&m, &base, cfg.window, 1.0, &[], |p| {
         judge_file(p, &cfg, 1.0, |_| {})
     })

@@ -20,6 +20,7 @@ mod live_links;
 mod live_serial;
 mod phases;
 mod phases_flights;
+mod profiles;
 mod registry;
 mod rules_mining;
 mod stream_speakers;

@@ -6,6 +6,7 @@ use ratatui::style::Modifier;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Paragraph, Widget};
 
+use radd_core::judge::engine::NO_ENSEMBLE;
 use radd_core::judge::matrix::Cell;
 use radd_core::text::sanitize;
 
@@ -154,6 +155,18 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
 
     // The five votes.
     match &d.not_scored {
+        Some(why) if why == NO_ENSEMBLE => vote_lines.push(Line::from(vec![
+            Span::styled("ensemble ", dim),
+            Span::styled(
+                format!(
+                    "none: {}",
+                    NO_ENSEMBLE
+                        .strip_prefix("no ensemble: ")
+                        .unwrap_or(NO_ENSEMBLE)
+                ),
+                base,
+            ),
+        ])),
         Some(why) => vote_lines.push(Line::from(vec![
             Span::styled("ensemble ", dim),
             Span::styled(format!("not scored: {}", sanitize(why)), base),

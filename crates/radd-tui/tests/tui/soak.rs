@@ -183,7 +183,11 @@ fn tails_a_flaky_link_without_losing_frames_or_memory() {
     };
     let address = format!("tcp:127.0.0.1:{port}");
     let source = source::open(&address, &opts).unwrap();
-    let mut judge = Judge::new(&EngineConfig::default()).unwrap();
+    let mut judge = Judge::new(&EngineConfig {
+        model: Some(crate::common::builtin_model()),
+        ..EngineConfig::default()
+    })
+    .unwrap();
 
     // The reading side as `radd tail` runs it: rows judged on their own thread, sent to
     // the screen over a channel.

@@ -24,6 +24,7 @@ pub struct WatchConfig {
     pub alerts_log: Option<PathBuf>,
     pub rules: Option<Vec<PathBuf>>,
     pub model: Option<PathBuf>,
+    pub profile: Option<PathBuf>,
     pub window: Option<usize>,
     pub threshold: Option<f64>,
     pub hysteresis: Option<f64>,
@@ -72,6 +73,7 @@ impl WatchConfig {
         };
         cfg.alerts_log.as_mut().map(rebase);
         cfg.model.as_mut().map(rebase);
+        cfg.profile.as_mut().map(rebase);
         if let Some(r) = cfg.rules.as_mut() {
             r.iter_mut().for_each(rebase);
         }
@@ -119,6 +121,7 @@ pub fn apply_watch_config(args: &mut WatchArgs, m: &clap::ArgMatches) -> anyhow:
     take!("alerts_log", args.alerts_log, cfg.alerts_log.map(Some));
     take!("rules", args.judge.rules, cfg.rules);
     take!("model", args.judge.model, cfg.model.map(Some));
+    take!("profile", args.judge.profile, cfg.profile.map(Some));
     take!("window", args.judge.window, cfg.window);
     take!("threshold", args.judge.threshold, cfg.threshold);
     take!("hysteresis", args.judge.hysteresis, cfg.hysteresis);
@@ -139,6 +142,12 @@ pub fn apply_watch_config(args: &mut WatchArgs, m: &clap::ArgMatches) -> anyhow:
         .silence
         .map(|r| parse::silence(&r.to_string()).map_err(|e| bad("silence", e)));
     take!("silence", args.src.silence, silence.transpose()?);
+    if args.judge.model.is_some() && args.judge.profile.is_some() {
+        anyhow::bail!(
+            "{}: a model and a profile are both given (file or flags); a profile carries its own model",
+            path.display()
+        );
+    }
     Ok(())
 }
 

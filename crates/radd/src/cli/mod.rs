@@ -51,6 +51,9 @@ pub enum Command {
     Mine(MineArgs),
     /// Train the five-model ensemble on logs of normal flights and save it.
     Train(TrainArgs),
+    /// Learn a vehicle profile from normal flights of one vehicle: range rules mined from
+    /// them and the ensemble trained on them, in one file for `--profile`.
+    Learn(LearnArgs),
     /// Judge every row with the five-model ensemble and print the verdicts (JSON lines).
     Score(ScoreArgs),
 }
@@ -59,9 +62,22 @@ pub enum Command {
 pub struct ScoreArgs {
     #[command(flatten)]
     pub src: SourceArgs,
-    /// A model made by `radd train` (default: the one built in).
-    #[arg(long)]
+    /// A model made by `radd train`.
+    #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
+    /// A vehicle profile made by `radd learn`: its model scores the rows.
+    #[arg(long, value_name = "FILE", conflicts_with = "model")]
+    pub profile: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct LearnArgs {
+    /// Logs of normal flights of one vehicle (.tlog, DataFlash .bin, CSV).
+    #[arg(required = true)]
+    pub logs: Vec<PathBuf>,
+    /// Where to write the profile (JSON).
+    #[arg(short, long)]
+    pub output: PathBuf,
 }
 
 #[derive(Subcommand)]
@@ -205,9 +221,14 @@ pub struct JudgeArgs {
     /// copter and domain rules.
     #[arg(long, value_name = "FILE")]
     pub rules: Vec<PathBuf>,
-    /// Trained ensemble model (JSON); default: the built-in model.
+    /// Trained ensemble model (JSON) from `radd train`. Default: no ensemble, the rules
+    /// alone judge.
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
+    /// A vehicle profile from `radd learn`: its rules are checked besides the defaults and
+    /// its model votes, while the vehicle is the one it was learnt on.
+    #[arg(long, value_name = "FILE", conflicts_with = "model")]
+    pub profile: Option<PathBuf>,
     /// Window length in rows.
     #[arg(long, default_value_t = window::DEFAULT_WINDOW)]
     pub window: usize,
@@ -257,9 +278,13 @@ pub struct TuiArgs {
     /// Rules file(s) (TOML).
     #[arg(long)]
     pub rules: Vec<PathBuf>,
-    /// Trained ensemble model.
-    #[arg(long)]
+    /// Trained ensemble model from `radd train` (default: none, except the demo's own).
+    #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
+    /// A vehicle profile from `radd learn`: its rules and model, while the vehicle is the
+    /// one it was learnt on.
+    #[arg(long, value_name = "FILE", conflicts_with = "model")]
+    pub profile: Option<PathBuf>,
     /// Window length in rows (keys `<` `>` change it).
     #[arg(long, default_value_t = window::DEFAULT_WINDOW)]
     pub window: usize,
@@ -347,6 +372,7 @@ impl JudgeArgs {
         Ok(EngineConfig {
             rules: self.rules.clone(),
             model: self.model.clone(),
+            profile: self.profile.clone(),
             window,
         })
     }

@@ -3,6 +3,7 @@
 
 pub mod check;
 pub mod eval;
+pub mod learn;
 pub mod mine;
 pub mod outcome;
 pub mod replay;
@@ -40,6 +41,7 @@ pub fn run(cli: Cli, matches: &clap::ArgMatches, stop: &StopToken) -> anyhow::Re
         Command::Rules(RulesCommand::Lint { files }) => Ok(rules::lint(&files)),
         Command::Mine(args) => mine::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::Learn(args) => learn::run(&args),
         Command::Score(args) => score::run(&args, stop),
     }
 }

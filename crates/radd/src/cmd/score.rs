@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use radd_core::StopToken;
 use radd_core::judge::ensemble::{Model, Scorer};
+use radd_core::judge::profile::Profile;
 use radd_core::stream::for_each_row;
 
 use super::outcome::{Outcome, judged};
@@ -15,9 +16,15 @@ use crate::report::json;
 /// # Errors
 /// The model or the source cannot be opened, or stdout cannot be written.
 pub fn run(args: &ScoreArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
-    let model = match args.model.as_deref() {
-        Some(path) => Arc::new(Model::load(path)?),
-        None => Model::builtin(),
+    let model = match (&args.model, &args.profile) {
+        (Some(path), _) => Arc::new(Model::load(path)?),
+        (None, Some(path)) => Arc::clone(&Profile::load(path)?.model),
+        (None, None) => {
+            eprintln!(
+                "radd: score needs an ensemble: --model FILE (from `radd train`) or --profile FILE (from `radd learn`)"
+            );
+            return Ok(Outcome::Failed);
+        }
     };
     let mut scorer = Scorer::new(model);
     let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;

@@ -196,7 +196,9 @@ pub fn judge_stream(
         |row| {
             let mut engine = engine.borrow_mut();
             if let Some(v) = vehicle.take() {
-                engine.set_vehicle(&v);
+                if let Some(line) = engine.set_vehicle(&v) {
+                    eprintln!("radd: {}", sanitize(&line));
+                }
             }
             let (judged, change) = engine.step(row);
             (on.borrow_mut())(Judgement::Row(judged, change))

@@ -1,14 +1,16 @@
 //! `radd view`, `radd tail` and `radd demo`: the terminal face.
 
 use std::io::{self, IsTerminal};
+use std::sync::Arc;
 
 use radd_core::StopToken;
 use radd_core::judge::engine::{EngineConfig, Judge};
-use radd_core::judge::matrix::Judged;
+use radd_core::judge::ensemble::Model;
+use radd_core::judge::rules::RuleSet;
 use radd_core::judge::window::{self, WindowConfig};
 use radd_core::source::live::{self, LinkHandle};
 use radd_core::stream::RowStream;
-use radd_core::telemetry::{AssemblerConfig, Row};
+use radd_core::telemetry::AssemblerConfig;
 use radd_tui::{Mode, Options, theme};
 
 use super::outcome::Outcome;
@@ -22,7 +24,7 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
         // `tail` of a file follows it as it grows.
         args.src.follow = true;
     }
-    let judge = judge_fn(&args.tui)?;
+    let judge = judge_for(&args.tui, None)?;
     // `tail` waits for a vehicle that reboots or a link that comes back, for as long as
     // it takes; `view` of a link ends as `check` does.
     let give_up = match mode {
@@ -39,7 +41,9 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
 /// # Errors
 /// The engine or the terminal cannot be set up.
 pub fn demo(args: &DemoArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
-    let judge = judge_fn(&args.tui)?;
+    // The bundled flight is of the SITL quadcopter the built-in model learnt: the one
+    // vehicle that model votes on.
+    let judge = judge_for(&args.tui, Some(Model::builtin()))?;
     let stream = RowStream::new(
         radd_tui::demo_source(),
         AssemblerConfig {
@@ -53,14 +57,26 @@ pub fn demo(args: &DemoArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     Ok(Outcome::Fine)
 }
 
-/// Turns rows into judged rows for the screen: the same engine `radd check` runs.
-fn judge_fn(args: &TuiArgs) -> anyhow::Result<impl FnMut(Row) -> Judged + Send + 'static> {
-    let mut judge = Judge::new(&EngineConfig {
+/// What judges rows for the screen: the same engine `radd check` runs. `demo_model`: the
+/// model to vote when neither a model nor a profile is given.
+fn judge_for(args: &TuiArgs, demo_model: Option<Arc<Model>>) -> anyhow::Result<Judge> {
+    let cfg = EngineConfig {
         rules: args.rules.clone(),
         model: args.model.clone(),
+        profile: args.profile.clone(),
         window: window::default_window(),
-    })?;
-    Ok(move |row| judge.judge(row))
+    };
+    match demo_model {
+        Some(model) if cfg.model.is_none() && cfg.profile.is_none() => {
+            let rules = if cfg.rules.is_empty() {
+                RuleSet::builtin()
+            } else {
+                RuleSet::load(&cfg.rules)?
+            };
+            Ok(Judge::with(rules, Some(model)))
+        }
+        _ => Ok(Judge::new(&cfg)?),
+    }
 }
 
 fn tui_options(

@@ -1,5 +1,6 @@
 //! One human line per judged row and per alert (`--format table`).
 
+use radd_core::judge::engine::{NO_ENSEMBLE, PROFILE_SET_ASIDE};
 use radd_core::judge::matrix::Judged;
 use radd_core::judge::window::{Alert, AlertKind, AlertState};
 
@@ -20,7 +21,13 @@ pub fn judged_line(j: &Judged) -> String {
             .collect();
         why.push(format!("ensemble: {}", models.join(", ")));
     }
-    if let Some(reason) = &d.not_scored {
+    // With no ensemble, or the profile's set aside, every row would say so (stderr says it
+    // once); the rows say only what is particular to them.
+    if let Some(reason) = d
+        .not_scored
+        .as_deref()
+        .filter(|r| *r != NO_ENSEMBLE && *r != PROFILE_SET_ASIDE)
+    {
         why.push(format!("not scored: {reason}"));
     }
     format!(

@@ -92,7 +92,11 @@ pub struct StreamFigures {
 
 /// Streams `limit` bytes of repeated flight through the engine `radd check` runs.
 pub fn check_stream(limit: u64) -> StreamFigures {
-    let mut engine = Engine::new(&EngineConfig::default()).unwrap();
+    let mut engine = Engine::new(&EngineConfig {
+        model: Some(common::builtin_model()),
+        ..EngineConfig::default()
+    })
+    .unwrap();
     let input = Repeating::new(&common::fixtures().join("sitl/normal_01.tlog"), limit);
     let reader = TlogReader::new("repeated normal_01".into(), input, None);
     let mut stream = RowStream::new(Box::new(reader), AssemblerConfig::default());

@@ -16,6 +16,7 @@ mod ingest_bad_input;
 mod junk_links;
 mod live_tcp;
 mod pipes;
+mod profiles;
 mod reconnect;
 mod replay_dataflash;
 mod rules_check;

@@ -540,6 +540,7 @@ fn mining_degenerate_input_gives_few_rules_and_no_panic() {
             name: format!("f{i}"),
             rows: vec![r.clone()],
             problems: vec![],
+            vehicle: radd_core::vehicle::Vehicle::default(),
         })
         .collect();
     let mined = mine::mine(&flights, &cfg, "const");

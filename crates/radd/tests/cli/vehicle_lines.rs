@@ -5,9 +5,11 @@
 
 use crate::radd;
 
+/// `check` with the built-in model given: what stands aside for a submarine is a model.
 fn check(path: &str) -> (Vec<serde_json::Value>, String) {
     let out = radd()
-        .args(["check", path, "--format", "jsonl"])
+        .args(["check", path, "--format", "jsonl", "--model"])
+        .arg(crate::common::builtin_model())
         .output()
         .unwrap();
     assert!(out.status.code().is_some_and(|c| c < 2), "{path}: {out:?}");

@@ -1,0 +1,196 @@
+//! Vehicle profiles on the fixture flights: learnt, saved and read back, they judge a
+//! flight exactly as before; a file that is not a profile, or of another version, is an
+//! error that names it; a profile learnt on quads is set aside on a hexa.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use radd_core::judge::engine::{Judge, NO_ENSEMBLE, PROFILE_SET_ASIDE};
+use radd_core::judge::matrix::Decision;
+use radd_core::judge::profile::{self, Profile, ProfileError};
+use radd_core::judge::rules::RuleSet;
+use radd_core::stream::{Flight, read_flight};
+
+use crate::common;
+
+fn flight(relative: &str) -> Flight {
+    read_flight(&common::at(relative)).unwrap()
+}
+
+fn learnt(logs: &[&str], name: &str) -> Profile {
+    let flights: Vec<Flight> = logs.iter().map(|l| flight(l)).collect();
+    profile::learn(&flights, name, "test", "2026-01-01T00:00:00Z".into()).unwrap()
+}
+
+/// Every decision on `f`, the judge told of the vehicle first as a stream tells it.
+fn decisions(judge: &mut Judge, f: &Flight) -> (Vec<Decision>, Option<String>) {
+    let line = judge.set_vehicle(&f.vehicle);
+    let out = f
+        .rows
+        .iter()
+        .map(|r| judge.judge(r.clone()).decision)
+        .collect();
+    (out, line)
+}
+
+#[test]
+fn a_saved_profile_judges_as_the_one_learnt() {
+    let p = learnt(
+        &[
+            "fixtures/sitl/normal_01.tlog",
+            "fixtures/sitl/normal_02.tlog",
+            "fixtures/sitl/normal_03.tlog",
+            "fixtures/sitl/normal_04.tlog",
+        ],
+        "quad.json",
+    );
+    assert!(!p.rules.is_empty());
+    assert!(
+        p.rules
+            .rules()
+            .iter()
+            .all(|r| r.id.starts_with(profile::RULE_PREFIX)),
+        "{:?}",
+        p.rules.rules().iter().map(|r| &r.id).collect::<Vec<_>>()
+    );
+    assert_eq!(p.vehicle.motors, Some(4));
+    assert_eq!(p.provenance.logs.len(), 4);
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("quad.json");
+    p.save(&path).unwrap();
+    let back = Profile::load(&path).unwrap();
+    assert_eq!(back.vehicle, p.vehicle);
+    assert_eq!(back.provenance, p.provenance);
+    assert_eq!(back.rules_text, p.rules_text);
+
+    let held_out = flight("fixtures/sitl/normal_05.tlog");
+    let mut before = Judge::with_profile(RuleSet::builtin(), Arc::new(p)).unwrap();
+    let mut after = Judge::with_profile(RuleSet::builtin(), Arc::new(back)).unwrap();
+    let (a, line_a) = decisions(&mut before, &held_out);
+    let (b, line_b) = decisions(&mut after, &held_out);
+    assert_eq!(
+        (line_a, line_b),
+        (None, None),
+        "the same quad: not set aside"
+    );
+    assert_eq!(a.len(), held_out.rows.len());
+    // The profile's model votes, and its rules are checked besides the built-in ones.
+    assert!(a.iter().any(|d| d.votes.len() == 5), "no row was scored");
+    let builtin_only = Judge::with(RuleSet::builtin(), None)
+        .judge(held_out.rows[held_out.rows.len() / 2].clone())
+        .decision
+        .rules_checked;
+    assert!(a[held_out.rows.len() / 2].rules_checked > builtin_only);
+    assert!(a == b, "the reloaded profile decides differently");
+}
+
+#[test]
+fn one_flight_is_enough_and_a_hexa_sets_a_quad_profile_aside() {
+    let p = learnt(&["fixtures/sitl/normal_06.tlog"], "quad1.json");
+    assert!(!p.rules.is_empty(), "one flight mines no rule");
+    let hexa = flight("fixtures/sitl-frames/f_hexa_normal_01.tlog");
+    assert_eq!(hexa.vehicle.motors, Some(6));
+    assert!(p.mismatch(&hexa.vehicle).is_some());
+    let mut judge = Judge::with_profile(RuleSet::builtin(), Arc::new(p)).unwrap();
+    let (d, line) = decisions(&mut judge, &hexa);
+    let line = line.expect("no line for the hexa");
+    assert!(
+        line.contains("quad1.json")
+            && line.contains("4 motors")
+            && line.contains("6 motors")
+            && line.ends_with("judged by the defaults alone"),
+        "{line}"
+    );
+    // Said once: the same vehicle again says nothing.
+    assert_eq!(judge.set_vehicle(&hexa.vehicle), None);
+    assert!(
+        d.iter()
+            .all(|d| d.votes.is_empty() && d.not_scored.as_deref() == Some(PROFILE_SET_ASIDE))
+    );
+    assert_eq!(judge.rules().len(), RuleSet::builtin().len());
+}
+
+#[test]
+fn no_model_means_no_votes() {
+    let f = flight("fixtures/sitl/normal_05.tlog");
+    let mut judge = Judge::with(RuleSet::builtin(), None);
+    let (d, _) = decisions(&mut judge, &f);
+    assert!(judge.model_names().is_empty());
+    assert!(d.iter().all(|d| d.votes.is_empty()
+        && !d.ensemble_anomalous
+        && d.not_scored.as_deref() == Some(NO_ENSEMBLE)));
+    assert!(d.iter().any(|d| d.rules_checked > 0));
+}
+
+#[test]
+fn flights_of_two_vehicles_are_not_one_profile() {
+    let flights = [
+        flight("fixtures/sitl/normal_01.tlog"),
+        flight("fixtures/sitl-frames/f_hexa_normal_01.tlog"),
+    ];
+    let e = profile::learn(&flights, "x.json", "test", String::new())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("normal_01.tlog") && e.contains("f_hexa_normal_01.tlog"),
+        "{e}"
+    );
+}
+
+fn load_err(dir: &Path, text: &str) -> (ProfileError, String) {
+    let path = dir.join("p.json");
+    std::fs::write(&path, text).unwrap();
+    let e = Profile::load(&path).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains(&path.display().to_string()), "{msg}");
+    (e, msg)
+}
+
+#[test]
+fn a_file_that_is_not_a_profile_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (e, msg) = load_err(dir.path(), "{ not json");
+    assert!(matches!(e, ProfileError::Json { .. }), "{msg}");
+    let (e, msg) = load_err(dir.path(), r#"{"format": "radd-model", "version": 1}"#);
+    assert!(
+        matches!(e, ProfileError::Format { .. }) && msg.contains("radd-model"),
+        "{msg}"
+    );
+    let (e, msg) = load_err(dir.path(), r#"{"version": 1}"#);
+    assert!(
+        matches!(e, ProfileError::Format { .. }) && msg.contains("format"),
+        "{msg}"
+    );
+    let (e, msg) = load_err(dir.path(), r#"{"format": "radd-profile", "version": 2}"#);
+    assert!(
+        matches!(e, ProfileError::Version { found: 2, .. }) && msg.contains("version 2"),
+        "{msg}"
+    );
+    let (e, msg) = load_err(
+        dir.path(),
+        r#"{"format": "radd-profile", "version": 1, "vehicle": {}}"#,
+    );
+    assert!(matches!(e, ProfileError::Format { .. }), "{msg}");
+
+    // A real profile with its rules or its model broken.
+    let p = learnt(&["fixtures/sitl/normal_06.tlog"], "p.json");
+    let mut value: serde_json::Value = serde_json::from_str(&p.to_json().unwrap()).unwrap();
+    value["rules"] = "[[rule]]\nid = 3\n".into();
+    let (e, msg) = load_err(dir.path(), &value.to_string());
+    assert!(matches!(e, ProfileError::Rules { .. }), "{msg}");
+    let mut value: serde_json::Value = serde_json::from_str(&p.to_json().unwrap()).unwrap();
+    value["model"]["format"] = "nothing".into();
+    let (e, msg) = load_err(dir.path(), &value.to_string());
+    assert!(matches!(e, ProfileError::Model(_)), "{msg}");
+}
+
+#[test]
+fn rfc3339_is_utc_to_the_second() {
+    let t = std::time::UNIX_EPOCH + std::time::Duration::from_secs(1_798_054_304);
+    assert_eq!(profile::rfc3339_utc(t), "2026-12-23T19:31:44Z");
+    assert_eq!(
+        profile::rfc3339_utc(std::time::UNIX_EPOCH),
+        "1970-01-01T00:00:00Z"
+    );
+}

@@ -1,0 +1,340 @@
+//! `radd learn` and `--profile` through the real binary: a profile learnt on the SITL
+//! quads keeps a held-out quad flight quiet and alerts on the motor failure, is set aside
+//! on a hexa with one line, and a broken profile is a usage error naming the file.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use crate::common;
+use crate::support::{alerts, path_str, radd_json, rows};
+
+/// The normal flights the bundled copter rules were mined from (normal_05, _17 and _19
+/// are held out of them, as here).
+const LEARNT_ON: [&str; 18] = [
+    "01", "02", "03", "04", "06", "07", "08", "09", "10", "11", "12", "13", "14", "15", "16", "18",
+    "20", "21",
+];
+
+fn sitl(name: &str) -> String {
+    format!("fixtures/sitl/{name}")
+}
+
+/// A directory that lives as long as the test binary.
+fn scratch() -> &'static Path {
+    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
+    DIR.get_or_init(|| tempfile::tempdir().unwrap()).path()
+}
+
+/// The profile learnt once on [`LEARNT_ON`], and what `radd learn` said.
+fn quad_profile() -> &'static (PathBuf, String) {
+    static PROFILE: OnceLock<(PathBuf, String)> = OnceLock::new();
+    PROFILE.get_or_init(|| {
+        let path = scratch().join("quad.json");
+        let logs: Vec<String> = LEARNT_ON
+            .iter()
+            .map(|n| sitl(&format!("normal_{n}.tlog")))
+            .collect();
+        let out = crate::radd()
+            .arg("learn")
+            .args(&logs)
+            .arg("-o")
+            .arg(&path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{err}");
+        (path, err)
+    })
+}
+
+#[test]
+fn learn_says_what_it_learnt_and_writes_one_profile_file() {
+    let (path, err) = quad_profile();
+    assert!(
+        err.contains("of 18 flights") && err.contains("4 motors") && err.contains("rules"),
+        "{err}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    assert_eq!(v["format"], "radd-profile");
+    assert_eq!(v["version"], 1);
+    assert_eq!(v["vehicle"]["kind"], "multirotor");
+    assert_eq!(v["provenance"]["logs"].as_array().unwrap().len(), 18);
+    let created = v["provenance"]["created"].as_str().unwrap();
+    assert!(created.len() == 20 && created.ends_with('Z'), "{created}");
+    assert!(
+        v["provenance"]["command"]
+            .as_str()
+            .unwrap()
+            .contains("learn")
+    );
+    let rules = v["rules"].as_str().unwrap();
+    assert!(rules.contains("id = \"profile.on-mission."), "{rules}");
+    assert_eq!(v["model"]["format"], "radd-model");
+}
+
+#[test]
+fn a_held_out_quad_is_quiet_and_the_motor_failure_alerts_in_its_window() {
+    let (path, _) = quad_profile();
+    let (lines, err) = radd_json(
+        &[
+            "check",
+            &sitl("normal_05.tlog"),
+            "--profile",
+            path_str(path),
+            "--format",
+            "jsonl",
+        ],
+        0,
+    );
+    assert!(alerts(&lines).is_empty(), "{err}");
+    let rows = rows(&lines);
+    // The profile's model votes and its rules are checked.
+    assert!(
+        rows.iter()
+            .any(|r| r["votes"].as_array().unwrap().len() == 5)
+    );
+    assert!(!err.contains("judged by the defaults alone"), "{err}");
+
+    let onset = common::labels()
+        .flights
+        .iter()
+        .find(|f| f.file == "motor_failure_crash_01.tlog")
+        .map(|f| f.faults[0].start_boot_ms as f64 / 1000.0)
+        .unwrap();
+    let (lines, err) = radd_json(
+        &[
+            "check",
+            &sitl("motor_failure_crash_01.tlog"),
+            "--profile",
+            path_str(path),
+            "--format",
+            "jsonl",
+        ],
+        1,
+    );
+    let raised: Vec<f64> = alerts(&lines)
+        .iter()
+        .filter(|a| a["state"] == "raised")
+        .map(|a| a["start"].as_f64().unwrap())
+        .collect();
+    assert!(
+        raised.iter().any(|&t| t >= onset && t <= onset + 10.0),
+        "onset {onset} s, alerts raised at {raised:?}; {err}"
+    );
+    assert!(
+        raised.iter().all(|&t| t >= onset - 1.0),
+        "a false alarm before the fault at {onset} s: {raised:?}"
+    );
+}
+
+#[test]
+fn a_quad_profile_on_a_hexa_is_set_aside_in_one_line() {
+    let (path, _) = quad_profile();
+    let out = crate::radd()
+        .args([
+            "check",
+            "fixtures/sitl-frames/f_hexa_normal_01.tlog",
+            "--format",
+            "jsonl",
+            "--profile",
+        ])
+        .arg(path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    // Whether the defaults alert on this hexa is theirs to say; judged it must be.
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{err}");
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let said: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("judged by the defaults alone"))
+        .collect();
+    assert_eq!(said.len(), 1, "{err}");
+    assert!(
+        said[0].starts_with("radd: profile ")
+            && said[0].contains("quad.json learnt on ")
+            && said[0].contains("4 motors")
+            && said[0].contains("this vehicle is ")
+            && said[0].contains("6 motors"),
+        "{}",
+        said[0]
+    );
+    // Once set aside, the rows carry no votes and no profile rule.
+    let rows = rows(&lines);
+    assert!(rows.len() > 100);
+    let after: Vec<_> = rows.iter().skip(5).collect();
+    assert!(
+        after
+            .iter()
+            .all(|r| r["votes"].as_array().unwrap().is_empty())
+    );
+    assert!(after.iter().all(|r| {
+        r["violations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| !v["rule"].as_str().unwrap().starts_with("profile."))
+    }));
+}
+
+#[test]
+fn one_flight_makes_a_profile() {
+    let path = scratch().join("one.json");
+    let out = crate::radd()
+        .args(["learn", &sitl("normal_06.tlog"), "-o"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("of 1 flights"), "{err}");
+    let (lines, err) = radd_json(
+        &[
+            "check",
+            &sitl("normal_06.tlog"),
+            "--profile",
+            path_str(&path),
+            "--format",
+            "jsonl",
+        ],
+        0,
+    );
+    assert!(alerts(&lines).is_empty(), "its own flight alerts: {err}");
+}
+
+#[test]
+fn flights_of_two_vehicles_make_no_profile() {
+    let path = scratch().join("mixed.json");
+    let out = crate::radd()
+        .args([
+            "learn",
+            &sitl("normal_06.tlog"),
+            "fixtures/sitl-frames/f_hexa_normal_01.tlog",
+            "-o",
+        ])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("normal_06.tlog") && err.contains("f_hexa_normal_01.tlog"),
+        "{err}"
+    );
+    assert!(!path.exists());
+}
+
+#[test]
+fn a_broken_profile_or_another_version_is_an_error_naming_the_file() {
+    let (good, _) = quad_profile();
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(good).unwrap()).unwrap();
+    let mut v2 = good.clone();
+    v2["version"] = 2.into();
+    let mut no_model = good.clone();
+    no_model.as_object_mut().unwrap().remove("model");
+    for (name, text, says) in [
+        ("garbage.json", "this is not json".to_string(), "bad JSON"),
+        ("v2.json", v2.to_string(), "version 2"),
+        ("nomodel.json", no_model.to_string(), "model"),
+        (
+            "model.json",
+            r#"{"format": "radd-model", "version": 2}"#.to_string(),
+            "not a radd profile",
+        ),
+    ] {
+        let path = scratch().join(name);
+        std::fs::write(&path, text).unwrap();
+        let out = crate::radd()
+            .args(["check", &sitl("normal_05.tlog"), "--profile"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(path_str(&path)) && err.contains(says),
+            "{name}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+}
+
+#[test]
+fn a_profile_and_a_model_together_are_a_usage_error() {
+    for sub in ["check", "eval"] {
+        let target = if sub == "eval" {
+            "fixtures/manifest.toml".to_string()
+        } else {
+            sitl("normal_05.tlog")
+        };
+        let out = crate::radd()
+            .args([
+                sub,
+                &target,
+                "--profile",
+                "p.json",
+                "--model",
+                "crates/radd-core/src/judge/ensemble/default_model.json",
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{sub}: {err}");
+        assert!(
+            err.contains("--profile") && err.contains("--model"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn score_needs_a_model_or_a_profile() {
+    let out = crate::radd()
+        .args(["score", &sitl("normal_05.tlog")])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--model") && err.contains("--profile"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+    let (path, _) = quad_profile();
+    let out = crate::radd()
+        .args(["score", &sitl("normal_05.tlog"), "--profile"])
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!out.stdout.is_empty());
+}
+
+#[test]
+fn without_a_model_check_judges_by_rules_and_its_table_says_no_votes() {
+    let (lines, _) = radd_json(&["check", &sitl("normal_05.tlog"), "--format", "jsonl"], 0);
+    let rows = rows(&lines);
+    assert!(
+        rows.iter()
+            .all(|r| r["votes"].as_array().unwrap().is_empty()
+                && r["not_scored"].as_str().unwrap().starts_with("no ensemble"))
+    );
+    let out = crate::radd()
+        .args(["check", &sitl("normal_05.tlog")])
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(!table.is_empty());
+    assert!(!table.contains("not scored: no ensemble"), "{table}");
+    assert!(!table.contains("votes"), "{table}");
+}
