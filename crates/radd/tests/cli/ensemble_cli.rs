@@ -84,9 +84,10 @@ fn train_then_score_with_the_model_file() {
 }
 
 #[test]
-fn score_uses_the_built_in_model_by_default() {
+fn score_with_the_built_in_model_flags_the_degraded_actuator() {
     let out = radd()
-        .args(["score", &fixture("actuator_degraded_01.tlog")])
+        .args(["score", &fixture("actuator_degraded_01.tlog"), "--model"])
+        .arg(common::builtin_model())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1), "an anomaly was flagged");

@@ -70,7 +70,7 @@ fn learn_says_what_it_learnt_and_writes_one_profile_file() {
     );
     let rules = v["rules"].as_str().unwrap();
     assert!(rules.contains("id = \"profile.on-mission."), "{rules}");
-    assert_eq!(v["model"]["format"], "radd-model");
+    assert_eq!(v["model"]["format"], "radd-ensemble");
 }
 
 #[test]
@@ -243,7 +243,7 @@ fn a_broken_profile_or_another_version_is_an_error_naming_the_file() {
         ("nomodel.json", no_model.to_string(), "model"),
         (
             "model.json",
-            r#"{"format": "radd-model", "version": 2}"#.to_string(),
+            r#"{"format": "radd-ensemble", "version": 2}"#.to_string(),
             "not a radd profile",
         ),
     ] {
@@ -312,12 +312,14 @@ fn score_needs_a_model_or_a_profile() {
         .arg(path)
         .output()
         .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    // 1: some row was anomalous by the ensemble; either way every row is scored.
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{err}");
     assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        err.contains("of 174 rows anomalous by the ensemble"),
+        "{err}"
     );
-    assert!(!out.stdout.is_empty());
+    assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 174);
 }
 
 #[test]
