@@ -76,8 +76,8 @@ struct ProfileJudge {
     /// The defaults' rules and the profile's, checked together.
     rules: RuleSet,
     scorer: Scorer<Arc<Model>>,
-    /// Why the profile was set aside for the vehicle judged, once it was.
-    set_aside: Option<String>,
+    /// Whether the vehicle judged turned out not to be the profile's.
+    set_aside: bool,
 }
 
 /// Judges rows one by one: the rules and the ensemble, combined by the decision matrix.
@@ -141,7 +141,7 @@ impl Judge {
                 rules: RuleSet::new(joined),
                 scorer: Scorer::new(Arc::clone(&profile.model)),
                 profile,
-                set_aside: None,
+                set_aside: false,
             }),
             vehicle: None,
         })
@@ -155,14 +155,13 @@ impl Judge {
     pub fn set_vehicle(&mut self, vehicle: &Vehicle) -> Option<String> {
         self.vehicle = Some(vehicle.clone());
         let p = self.profile.as_mut()?;
-        if p.set_aside.is_some() {
+        if p.set_aside {
             // Set aside for good: a vehicle that once did not match is not the one.
             return None;
         }
         p.profile.mismatch(vehicle)?;
-        let line = p.profile.set_aside_line(vehicle);
-        p.set_aside = Some(line.clone());
-        Some(line)
+        p.set_aside = true;
+        Some(p.profile.set_aside_line(vehicle))
     }
 
     /// The vehicle the judge was told of, if any.
@@ -179,7 +178,7 @@ impl Judge {
 
     /// The profile in use: given, and not set aside.
     fn active_profile(&self) -> Option<&ProfileJudge> {
-        self.profile.as_ref().filter(|p| p.set_aside.is_none())
+        self.profile.as_ref().filter(|p| !p.set_aside)
     }
 
     /// The rules checked now: the defaults, and the profile's while it applies.
@@ -213,7 +212,7 @@ impl Judge {
             top_feature: None,
         };
         let (check, verdict) = match &mut self.profile {
-            Some(p) if p.set_aside.is_none() => (p.rules.check(&row), p.scorer.score(&row)),
+            Some(p) if !p.set_aside => (p.rules.check(&row), p.scorer.score(&row)),
             Some(_) => (
                 self.rules.check(&row),
                 not_scored(PROFILE_SET_ASIDE.to_string()),
