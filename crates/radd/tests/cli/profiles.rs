@@ -340,3 +340,44 @@ fn without_a_model_check_judges_by_rules_and_its_table_says_no_votes() {
     assert!(!table.contains("not scored: no ensemble"), "{table}");
     assert!(!table.contains("votes"), "{table}");
 }
+
+#[test]
+fn watch_takes_the_profile_from_its_config_and_refuses_it_beside_a_model() {
+    let (path, _) = quad_profile();
+    let dir = tempfile::tempdir().unwrap();
+    // Relative to the config file, as its other paths.
+    std::fs::copy(path, dir.path().join("quad.json")).unwrap();
+    let cfg = dir.path().join("watch.toml");
+    std::fs::write(&cfg, "profile = \"quad.json\"\n").unwrap();
+    let out = crate::radd()
+        .args([
+            "watch",
+            "fixtures/sitl-frames/f_hexa_normal_01.tlog",
+            "--config",
+        ])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{err}");
+    assert_eq!(
+        err.lines()
+            .filter(|l| l.contains("quad.json learnt on")
+                && l.ends_with("judged by the defaults alone"))
+            .count(),
+        1,
+        "{err}"
+    );
+
+    std::fs::write(&cfg, "model = \"m.json\"\n").unwrap();
+    let out = crate::radd()
+        .args(["watch", &sitl("normal_05.tlog"), "--profile"])
+        .arg(dir.path().join("quad.json"))
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("a model and a profile"), "{err}");
+}
