@@ -82,7 +82,7 @@ fn the_sitl_quads_own_rules_and_model_alert_within_5_s() {
             root.join("rules/domain.toml"),
             root.join("rules/copter.toml"),
         ],
-        model: Some(root.join("crates/radd-core/src/judge/ensemble/default_model.json")),
+        model: Some(common::builtin_model()),
         ..EngineConfig::default()
     };
     let report = evaluate("fixtures/manifest.toml", &cfg);

@@ -21,6 +21,7 @@ mod live_serial;
 mod paper_csv;
 mod phases;
 mod phases_flights;
+mod profiles;
 mod registry;
 mod rules_mining;
 mod stream_speakers;
