@@ -12,10 +12,12 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use super::ensemble::features::{EXTENDED, Feature, FeatureState, PAPER};
 use super::ensemble::model::{Model, ModelError, TrainConfig, TrainError};
 use super::rules::mine::{self, MineConfig};
 use super::rules::{RuleFileError, RuleSet};
 use crate::stream::Flight;
+use crate::telemetry::Phase;
 use crate::text::sanitize;
 use crate::vehicle::{Vehicle, VehicleKind};
 
@@ -136,6 +138,31 @@ pub fn learn_configs(flights: usize) -> (MineConfig, TrainConfig) {
     (mine, train)
 }
 
+/// The ensemble's features these flights can give: the extended set, less what the logs
+/// do not carry (the paper's CSV has no motors, IMUs or EKF), else the paper's seven. A
+/// feature counts when most of every flight's flying rows have it.
+fn features_of(flights: &[Flight]) -> Vec<Feature> {
+    let carried = |f: Feature| {
+        flights.iter().all(|flight| {
+            let mut state = FeatureState::new();
+            let mut slot = [0.0];
+            let flying: Vec<bool> = flight
+                .rows
+                .iter()
+                .filter(|r| r.phase != Phase::Initialisation)
+                .map(|r| state.extract_except(&[f], r, &mut slot, |_| false).is_ok())
+                .collect();
+            flying.iter().filter(|ok| **ok).count() * 2 > flying.len()
+        })
+    };
+    let extended: Vec<Feature> = EXTENDED.iter().copied().filter(|f| carried(*f)).collect();
+    if extended.len() >= PAPER.len() {
+        extended
+    } else {
+        PAPER.iter().copied().filter(|f| carried(*f)).collect()
+    }
+}
+
 /// Learns a profile from one vehicle's normal flights: range rules mined from them (ids
 /// prefixed [`RULE_PREFIX`]) and the ensemble trained on them. `name` is where it will be
 /// saved; `command` and `created` go into its provenance.
@@ -161,7 +188,8 @@ pub fn learn(
             });
         }
     }
-    let (mine_cfg, train_cfg) = learn_configs(flights.len());
+    let (mine_cfg, mut train_cfg) = learn_configs(flights.len());
+    train_cfg.features = features_of(flights);
     let mut mined = mine::mine(flights, &mine_cfg, command);
     for rule in &mut mined.rules {
         rule.id = format!("{RULE_PREFIX}{}", rule.id);

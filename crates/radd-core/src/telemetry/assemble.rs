@@ -354,6 +354,12 @@ impl Assembler {
             Event::Row(row) => {
                 self.flush(out);
                 let mut row = *row;
+                let motor_servos = self.identity.motor_servos();
+                self.derived.derive(
+                    &mut row,
+                    motor_servos.as_deref(),
+                    self.identity.vehicle().cells,
+                );
                 row.gap_before |= std::mem::take(&mut self.gap_next);
                 out.push(row);
             }

@@ -125,30 +125,9 @@ impl Deriver {
         if let (Some(a), Some(t)) = (get(Field::Pitch), get(Field::NavPitch)) {
             out.push((Field::PitchError, a - t));
         }
-        let imu = |fields: [Field; 6]| -> Option<f64> {
-            let v: Option<Vec<f64>> = fields.iter().map(|&f| get(f)).collect();
-            let v = v?;
-            Some(((v[0] - v[3]).powi(2) + (v[1] - v[4]).powi(2) + (v[2] - v[5]).powi(2)).sqrt())
-        };
-        if let Some(d) = imu([
-            Field::Accel0X,
-            Field::Accel0Y,
-            Field::Accel0Z,
-            Field::Accel1X,
-            Field::Accel1Y,
-            Field::Accel1Z,
-        ]) {
-            out.push((Field::AccelDisagreement, d));
-        }
-        if let Some(d) = imu([
-            Field::Gyro0X,
-            Field::Gyro0Y,
-            Field::Gyro0Z,
-            Field::Gyro1X,
-            Field::Gyro1Y,
-            Field::Gyro1Z,
-        ]) {
-            out.push((Field::GyroDisagreement, d));
+        if let Some((accel, gyro)) = imu_disagreement(row) {
+            out.push((Field::AccelDisagreement, accel));
+            out.push((Field::GyroDisagreement, gyro));
         }
         let fix_3d = get(Field::FixType).is_some_and(|f| f >= 3.0);
         if let (true, Some(glat), Some(glon), Some(lat), Some(lon)) = (
@@ -226,6 +205,73 @@ pub fn ground_distance_m(lat: f64, lon: f64, lat0: f64, lon0: f64) -> f64 {
     let x = (lon - lon0).to_radians() * f64::midpoint(lat, lat0).to_radians().cos();
     let y = (lat - lat0).to_radians();
     R * x.hypot(y)
+}
+
+/// The IMUs of a row whose accelerometer reports something: an instance that is not
+/// fitted sends zeros (SITL's third IMU does), which must not count as a disagreement.
+fn imus(row: &Row) -> Vec<([f64; 3], [f64; 3])> {
+    const IMU: [[Field; 6]; 3] = [
+        [
+            Field::Accel0X,
+            Field::Accel0Y,
+            Field::Accel0Z,
+            Field::Gyro0X,
+            Field::Gyro0Y,
+            Field::Gyro0Z,
+        ],
+        [
+            Field::Accel1X,
+            Field::Accel1Y,
+            Field::Accel1Z,
+            Field::Gyro1X,
+            Field::Gyro1Y,
+            Field::Gyro1Z,
+        ],
+        [
+            Field::Accel2X,
+            Field::Accel2Y,
+            Field::Accel2Z,
+            Field::Gyro2X,
+            Field::Gyro2Y,
+            Field::Gyro2Z,
+        ],
+    ];
+    let mut out = Vec::new();
+    for f in IMU {
+        let v: Vec<f64> = f.iter().map(|&f| row.get(f).unwrap_or(f64::NAN)).collect();
+        if v.iter().any(|x| !x.is_finite()) || v[..3].iter().all(|&x| x == 0.0) {
+            continue;
+        }
+        out.push(([v[0], v[1], v[2]], [v[3], v[4], v[5]]));
+    }
+    out
+}
+
+fn largest_pair_distance(vs: &[[f64; 3]]) -> f64 {
+    let mut best = 0.0f64;
+    for i in 0..vs.len() {
+        for j in i + 1..vs.len() {
+            let d = (0..3)
+                .map(|k| (vs[i][k] - vs[j][k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            best = best.max(d);
+        }
+    }
+    best
+}
+
+/// How far apart the IMUs that report are: the largest distance between two of their
+/// acceleration vectors and between two of their rotation-rate vectors. `None` with
+/// fewer than two.
+pub fn imu_disagreement(row: &Row) -> Option<(f64, f64)> {
+    let imus = imus(row);
+    if imus.len() < 2 {
+        return None;
+    }
+    let accel: Vec<[f64; 3]> = imus.iter().map(|i| i.0).collect();
+    let gyro: Vec<[f64; 3]> = imus.iter().map(|i| i.1).collect();
+    Some((largest_pair_distance(&accel), largest_pair_distance(&gyro)))
 }
 
 const SERVOS: [Field; 8] = [

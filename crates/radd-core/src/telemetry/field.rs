@@ -161,8 +161,8 @@ fields! {
     MessageRate = "message_rate", "msg/s", Last, "vehicle messages received during the row";
     RollError = "roll_error", "rad", Last, "roll minus the autopilot's desired roll (derived)";
     PitchError = "pitch_error", "rad", Last, "pitch minus the autopilot's desired pitch (derived)";
-    AccelDisagreement = "accel_disagreement", "m/s/s", Last, "distance between IMU 0's and IMU 1's acceleration (derived)";
-    GyroDisagreement = "gyro_disagreement", "rad/s", Last, "distance between IMU 0's and IMU 1's rotation rate (derived)";
+    AccelDisagreement = "accel_disagreement", "m/s/s", Last, "largest distance between the acceleration vectors of two IMUs that report (derived)";
+    GyroDisagreement = "gyro_disagreement", "rad/s", Last, "largest distance between the rotation-rate vectors of two IMUs that report (derived)";
     GpsOffset = "gps_offset", "m", Last, "distance from the raw GPS 1 position to the fused one, with a 3D fix (derived)";
     MotorMax = "motor_max", "%", Last, "highest motor output, as a share of 1000-2000 us, while armed (derived; the motors from the frame or SERVOn_FUNCTION)";
     MotorSpread = "motor_spread", "%", Last, "highest minus lowest motor output, as a share of 1000-2000 us, while armed (derived)";

@@ -39,10 +39,11 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
     };
     learnt.save(&args.output)?;
     let rows: usize = flights.iter().map(|f| f.rows.len()).sum();
+    let n = flights.len();
     eprintln!(
-        "radd: learnt {} rules and the ensemble from {rows} rows of {} flights of {}; wrote {name}",
+        "radd: learnt {} rules and the ensemble from {rows} rows of {n} flight{} of {}; wrote {name}",
         learnt.rules.len(),
-        flights.len(),
+        if n == 1 { "" } else { "s" },
         sanitize(&learnt.vehicle.describe()),
     );
     Ok(Outcome::Fine)

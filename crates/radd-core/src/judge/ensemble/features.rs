@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::telemetry::{Field, Row};
+use crate::telemetry::{Field, Row, derived};
 
 macro_rules! features {
     ($( $variant:ident = $name:literal, $unit:literal, $doc:literal; )*) => {
@@ -178,60 +178,6 @@ pub struct FeatureState {
     max_voltage: Option<f64>,
 }
 
-/// The IMUs of a row whose accelerometer reports something: an instance that is not
-/// fitted sends zeros (SITL's third IMU does), which must not count as a disagreement.
-fn imus(row: &Row) -> Vec<([f64; 3], [f64; 3])> {
-    const IMU: [[Field; 6]; 3] = [
-        [
-            Field::Accel0X,
-            Field::Accel0Y,
-            Field::Accel0Z,
-            Field::Gyro0X,
-            Field::Gyro0Y,
-            Field::Gyro0Z,
-        ],
-        [
-            Field::Accel1X,
-            Field::Accel1Y,
-            Field::Accel1Z,
-            Field::Gyro1X,
-            Field::Gyro1Y,
-            Field::Gyro1Z,
-        ],
-        [
-            Field::Accel2X,
-            Field::Accel2Y,
-            Field::Accel2Z,
-            Field::Gyro2X,
-            Field::Gyro2Y,
-            Field::Gyro2Z,
-        ],
-    ];
-    let mut out = Vec::new();
-    for f in IMU {
-        let v: Vec<f64> = f.iter().map(|&f| row.get(f).unwrap_or(f64::NAN)).collect();
-        if v.iter().any(|x| !x.is_finite()) || v[..3].iter().all(|&x| x == 0.0) {
-            continue;
-        }
-        out.push(([v[0], v[1], v[2]], [v[3], v[4], v[5]]));
-    }
-    out
-}
-
-fn largest_pair_distance(vs: &[[f64; 3]]) -> f64 {
-    let mut best = 0.0f64;
-    for i in 0..vs.len() {
-        for j in i + 1..vs.len() {
-            let d = (0..3)
-                .map(|k| (vs[i][k] - vs[j][k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            best = best.max(d);
-        }
-    }
-    best
-}
-
 fn wrap_pi(a: f64) -> f64 {
     (a + PI).rem_euclid(2.0 * PI) - PI
 }
@@ -339,18 +285,14 @@ impl FeatureState {
                 self.prev_clips.map_or(0.0, |p| (now - p).max(0.0))
             }
             Feature::AccelDisagreement => {
-                let imus = imus(row);
-                if imus.len() < 2 {
-                    return Err(Unavailable::FewImus);
-                }
-                largest_pair_distance(&imus.iter().map(|i| i.0).collect::<Vec<_>>())
+                derived::imu_disagreement(row)
+                    .ok_or(Unavailable::FewImus)?
+                    .0
             }
             Feature::GyroDisagreement => {
-                let imus = imus(row);
-                if imus.len() < 2 {
-                    return Err(Unavailable::FewImus);
-                }
-                largest_pair_distance(&imus.iter().map(|i| i.1).collect::<Vec<_>>())
+                derived::imu_disagreement(row)
+                    .ok_or(Unavailable::FewImus)?
+                    .1
             }
             Feature::EkfVel => need(row, Field::EkfVelVariance)?,
             Feature::EkfPosHoriz => need(row, Field::EkfPosHorizVariance)?,
@@ -376,8 +318,8 @@ impl FeatureState {
                     * lat.to_radians().cos();
                 dn.hypot(de)
             }
-            Feature::RollError => need(row, Field::Roll)? - need(row, Field::NavRoll)?,
-            Feature::PitchError => need(row, Field::Pitch)? - need(row, Field::NavPitch)?,
+            Feature::RollError => need(row, Field::RollError)?,
+            Feature::PitchError => need(row, Field::PitchError)?,
             Feature::HeadingError => {
                 wrap_pi((need(row, Field::Heading)? - need(row, Field::NavBearing)?).to_radians())
             }
