@@ -364,6 +364,12 @@ mod tests {
                 (Field::Accel1X, 1.0),
                 (Field::Accel1Y, 3.0),
                 (Field::Accel1Z, -5.8),
+                (Field::Gyro0X, 0.0),
+                (Field::Gyro0Y, 0.0),
+                (Field::Gyro0Z, 0.0),
+                (Field::Gyro1X, 0.3),
+                (Field::Gyro1Y, 0.0),
+                (Field::Gyro1Z, 0.4),
                 (Field::BatteryVoltage, 15.2),
                 (Field::FixType, 3.0),
                 (Field::GpsLat, 51.0),
@@ -375,7 +381,7 @@ mod tests {
         d.derive(&mut r, None, Some(4));
         assert!((r.get(Field::RollError).unwrap_or(f64::NAN) - 0.2).abs() < 1e-12);
         assert!((r.get(Field::AccelDisagreement).unwrap_or(f64::NAN) - 5.0).abs() < 1e-9);
-        assert_eq!(r.get(Field::GyroDisagreement), None);
+        assert!((r.get(Field::GyroDisagreement).unwrap_or(f64::NAN) - 0.5).abs() < 1e-9);
         assert_eq!(r.get(Field::VoltsPerCell), Some(3.8));
         assert_eq!(r.get(Field::GpsOffset), Some(0.0));
     }

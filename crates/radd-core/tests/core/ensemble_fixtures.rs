@@ -230,14 +230,14 @@ fn a_row_missing_a_feature_is_not_scored_and_says_which() {
         s.score(r);
     }
     let mut row = rows[airborne].clone();
-    row.set(Field::NavRoll, f64::NAN);
+    row.set(Field::EkfVelVariance, f64::NAN);
     let v = s.score(&row);
     assert_eq!(
         v.not_scored.as_deref(),
-        Some("roll_error: nav_roll missing")
+        Some("ekf_vel: ekf_vel_variance missing")
     );
     assert!(v.votes.is_empty() && !v.anomalous);
-    row.set(Field::NavRoll, 0.0);
+    row.set(Field::EkfVelVariance, 0.01);
     row.set(Field::VibrationX, f64::INFINITY);
     assert_eq!(
         s.score(&row).not_scored.as_deref(),

@@ -191,7 +191,7 @@ fn one_flight_makes_a_profile() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    assert!(err.contains("of 1 flights"), "{err}");
+    assert!(err.contains("of 1 flight of"), "{err}");
     let (lines, err) = radd_json(
         &[
             "check",
