@@ -163,6 +163,25 @@ fn features_of(flights: &[Flight]) -> Vec<Feature> {
     }
 }
 
+/// Rows a phase needs in the flights before a profile's model judges it: under a few
+/// seconds of a phase is too little to know its normal.
+const MIN_PHASE_ROWS: usize = 10;
+
+/// The phases the flights flew for at least [`MIN_PHASE_ROWS`] rows.
+fn phases_flown(flights: &[Flight]) -> Vec<Phase> {
+    Phase::ALL
+        .into_iter()
+        .filter(|p| {
+            flights
+                .iter()
+                .flat_map(|f| &f.rows)
+                .filter(|r| r.phase == *p)
+                .count()
+                >= MIN_PHASE_ROWS
+        })
+        .collect()
+}
+
 /// Learns a profile from one vehicle's normal flights: range rules mined from them (ids
 /// prefixed [`RULE_PREFIX`]) and the ensemble trained on them. `name` is where it will be
 /// saved; `command` and `created` go into its provenance.
@@ -197,7 +216,11 @@ pub fn learn(
     let rules_text = mine::to_toml(&mined);
     // The rules judged with are the ones read back from the text, as a loaded profile's.
     let rules = RuleSet::from_toml_str(&format!("{name} (rules)"), &rules_text)?;
-    let trained = Model::train(flights, &train_cfg, command)?;
+    let mut trained = Model::train(flights, &train_cfg, command)?;
+    // A phase the flights did not fly (a hand-flown MANUAL leg after AUTO missions) is
+    // not judged by a model that never saw it; the defaults still judge it.
+    let flown = phases_flown(flights);
+    trained.phases.retain(|p| flown.contains(p));
     // Likewise the model, so a profile judges the same before and after it is saved.
     let model = Model::from_json(&trained.to_json(), Path::new(name))?;
     Ok(Profile {

@@ -194,3 +194,61 @@ fn rfc3339_is_utc_to_the_second() {
         "1970-01-01T00:00:00Z"
     );
 }
+
+/// A hexa's profile learnt on its two AUTO missions, through the engine `radd check`
+/// runs: its motor failure and its barometer failure are alerted at least as fast as the
+/// defaults do (and within 3 s), and its held-out hand-flown GUIDED/LOITER flight — a
+/// phase the missions never flew, which the profile's model does not judge — stays quiet.
+#[test]
+fn a_hexa_profile_catches_its_faults_and_keeps_its_held_out_flight_quiet() {
+    use radd_core::eval::{self, FlightKind};
+    use radd_core::judge::engine::{EngineConfig, judge_file};
+
+    let p = learnt(
+        &[
+            "fixtures/sitl-frames/f_hexa_normal_01.tlog",
+            "fixtures/sitl-frames/f_hexa_normal_02.tlog",
+        ],
+        "hexa.json",
+    );
+    assert!(
+        !p.model
+            .phases
+            .contains(&radd_core::telemetry::Phase::Manual)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hexa.json");
+    p.save(&path).unwrap();
+    let manifest = common::root().join("fixtures/frames.toml");
+    let (mut m, base) = eval::load_manifest(&manifest).unwrap();
+    m.flights.retain(|f| {
+        let name = f.file.display().to_string();
+        name.contains("f_hexa_") && !name.contains("normal_01") && !name.contains("normal_02")
+    });
+    assert_eq!(m.flights.len(), 3, "normal_03 and the two faults");
+    let judge = |cfg: &EngineConfig| {
+        eval::evaluate(&m, &base, cfg.window, 1.0, &[], |f| {
+            judge_file(f, cfg, 1.0, |_| {})
+        })
+        .unwrap()
+    };
+    let defaults = judge(&EngineConfig::default());
+    let profiled = judge(&EngineConfig {
+        profile: Some(path),
+        ..EngineConfig::default()
+    });
+    for (d, f) in defaults.flights.iter().zip(&profiled.flights) {
+        let name = f.file.display().to_string();
+        let (full, by_defaults) = (&f.scores[0].1, &d.scores[0].1);
+        assert_eq!(full.false_alarms, 0, "{name}: alerts outside a fault");
+        if f.kind == FlightKind::Fault {
+            for (t, t0) in full.time_to_alert.iter().zip(&by_defaults.time_to_alert) {
+                let t = t.unwrap_or_else(|| panic!("{name}: never alerted"));
+                assert!(
+                    t <= 3.0 && t <= t0.unwrap_or(f64::MAX),
+                    "{name}: {t} s, defaults {t0:?}"
+                );
+            }
+        }
+    }
+}
