@@ -1,6 +1,7 @@
 //! Configuration-sized files (rules, manifests, models, themes, labels) are read whole, so
 //! each kind has a size cap: a wrong path pointing at a 50 GB log, or a hostile file, is
-//! refused with a clear message instead of exhausting memory.
+//! refused with a clear message instead of exhausting memory. And the time stamp the
+//! files radd makes (models, profiles) carry.
 
 use std::io::{self, Read};
 use std::path::Path;
@@ -44,6 +45,31 @@ pub fn read_capped(path: &Path, limit: u64, what: &str) -> io::Result<String> {
             ),
         )
     })
+}
+
+/// `time` as RFC 3339 in UTC, to the second ("2026-12-23T19:31:44Z").
+pub fn rfc3339_utc(time: std::time::SystemTime) -> String {
+    let secs = time
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 #[cfg(test)]

@@ -188,9 +188,9 @@ fn a_file_that_is_not_a_profile_is_an_error_naming_it() {
 #[test]
 fn rfc3339_is_utc_to_the_second() {
     let t = std::time::UNIX_EPOCH + std::time::Duration::from_secs(1_798_054_304);
-    assert_eq!(profile::rfc3339_utc(t), "2026-12-23T19:31:44Z");
+    assert_eq!(radd_core::files::rfc3339_utc(t), "2026-12-23T19:31:44Z");
     assert_eq!(
-        profile::rfc3339_utc(std::time::UNIX_EPOCH),
+        radd_core::files::rfc3339_utc(std::time::UNIX_EPOCH),
         "1970-01-01T00:00:00Z"
     );
 }

@@ -31,7 +31,7 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
     }
     let command: Vec<String> = std::env::args().map(|a| sanitize(&a)).collect();
     let name = args.output.display().to_string();
-    let created = profile::rfc3339_utc(std::time::SystemTime::now());
+    let created = radd_core::files::rfc3339_utc(std::time::SystemTime::now());
     let learnt = match profile::learn(&flights, &name, &command.join(" "), created) {
         Ok(p) => p,
         Err(e @ LearnError::Identity { .. }) => anyhow::bail!("{e}"),
