@@ -584,9 +584,6 @@ pub fn kind_of_banner(text: &str) -> Option<(VehicleKind, MavType)> {
 /// little more than that counts the cells of any pack above 4.25·(N−1)/N V a cell.
 const CELL_DIVISOR_V: f64 = 4.25;
 
-/// Servo outputs a row carries (`servo1`…`servo8`).
-pub const ROW_SERVOS: usize = 8;
-
 /// Collects facts about the vehicle as they arrive and keeps the best of each.
 #[derive(Debug, Default)]
 pub struct IdentityTracker {
@@ -623,7 +620,11 @@ impl IdentityTracker {
         } else {
             named
         };
-        (!outputs.is_empty() && outputs.iter().all(|&i| i < ROW_SERVOS)).then_some(outputs)
+        (!outputs.is_empty()
+            && outputs
+                .iter()
+                .all(|&i| i < crate::telemetry::Field::SERVOS.len()))
+        .then_some(outputs)
     }
 
     /// Whether the identity changed since the last call.

@@ -117,57 +117,37 @@ impl Deriver {
     /// that drive motors, `cells` the pack's cells in series as the vehicle's identity
     /// knows them.
     pub fn derive(&mut self, row: &mut Row, motor_servos: Option<&[usize]>, cells: Option<u8>) {
-        let get = |f: Field| row.get(f);
-        let mut out: Vec<(Field, f64)> = Vec::with_capacity(9);
-        if let (Some(a), Some(t)) = (get(Field::Roll), get(Field::NavRoll)) {
-            out.push((Field::RollError, a - t));
+        if let (Some(a), Some(t)) = (row.get(Field::Roll), row.get(Field::NavRoll)) {
+            set(row, Field::RollError, a - t);
         }
-        if let (Some(a), Some(t)) = (get(Field::Pitch), get(Field::NavPitch)) {
-            out.push((Field::PitchError, a - t));
+        if let (Some(a), Some(t)) = (row.get(Field::Pitch), row.get(Field::NavPitch)) {
+            set(row, Field::PitchError, a - t);
         }
         if let Some((accel, gyro)) = imu_disagreement(row) {
-            out.push((Field::AccelDisagreement, accel));
-            out.push((Field::GyroDisagreement, gyro));
+            set(row, Field::AccelDisagreement, accel);
+            set(row, Field::GyroDisagreement, gyro);
         }
-        let fix_3d = get(Field::FixType).is_some_and(|f| f >= 3.0);
-        if let (true, Some(glat), Some(glon), Some(lat), Some(lon)) = (
-            fix_3d,
-            get(Field::GpsLat),
-            get(Field::GpsLon),
-            get(Field::Lat),
-            get(Field::Lon),
-        ) {
-            if (glat != 0.0 || glon != 0.0) && (lat != 0.0 || lon != 0.0) {
-                out.push((Field::GpsOffset, ground_distance_m(glat, glon, lat, lon)));
-            }
+        if let Some(d) = gps_offset(row) {
+            set(row, Field::GpsOffset, d);
         }
         // Disarmed motors sit at their minimum; the spread means nothing then.
-        if row.armed == Some(true) {
-            if let Some(servos) = motor_servos {
-                let outputs: Option<Vec<f64>> = servos
-                    .iter()
-                    .map(|&i| get(SERVOS[i]).filter(|v| *v > 0.0))
-                    .map(|v| v.map(|us| (us - PWM_MIN_US) / PWM_RANGE_US * 100.0))
-                    .collect();
-                if let Some(outputs) = outputs.filter(|o| o.len() >= 2) {
-                    let max = outputs.iter().copied().fold(f64::MIN, f64::max);
-                    let min = outputs.iter().copied().fold(f64::MAX, f64::min);
-                    out.push((Field::MotorMax, max));
-                    out.push((Field::MotorSpread, max - min));
-                }
+        if let (Some(true), Some(servos)) = (row.armed, motor_servos) {
+            if let Some((min, max)) = motor_range(row, servos) {
+                set(row, Field::MotorMax, max);
+                set(row, Field::MotorSpread, max - min);
             }
         }
         if row.armed == Some(true) && self.cells.is_none() {
             self.cells = cells.filter(|c| *c > 0);
         }
-        if let (Some(v), Some(c)) = (get(Field::BatteryVoltage), self.cells) {
+        if let (Some(v), Some(c)) = (row.get(Field::BatteryVoltage), self.cells) {
             let per_cell = v / f64::from(c);
-            out.push((Field::VoltsPerCell, per_cell));
-            let flying = row.armed == Some(true) && get(Field::Landed) == Some(0.0);
-            match (flying, get(Field::BatteryCurrent)) {
+            set(row, Field::VoltsPerCell, per_cell);
+            let flying = row.armed == Some(true) && row.get(Field::Landed) == Some(0.0);
+            match (flying, row.get(Field::BatteryCurrent)) {
                 (true, Some(i)) if i >= 0.0 => {
                     if let Some(expected) = self.pack.expected(i) {
-                        out.push((Field::CellSag, expected - per_cell));
+                        set(row, Field::CellSag, expected - per_cell);
                     }
                     self.pack.add(i, per_cell, self.period(row.t));
                 }
@@ -178,24 +158,52 @@ impl Deriver {
         self.last_t = Some(row.t);
         let clips = [Field::Clipping0, Field::Clipping1, Field::Clipping2]
             .iter()
-            .filter_map(|&f| get(f))
+            .filter_map(|&f| row.get(f))
             .reduce(|a, b| a + b);
         if let Some(c) = clips {
             if let Some((t0, c0)) = self.last_clips {
                 let dt = row.t - t0;
                 // A counter that went down was reset (a reboot the stream did not mark).
                 if dt > 0.0 && c >= c0 {
-                    out.push((Field::ClipRate, (c - c0) / dt));
+                    set(row, Field::ClipRate, (c - c0) / dt);
                 }
             }
             self.last_clips = Some((row.t, c));
         }
-        for (f, v) in out {
-            if v.is_finite() {
-                row.set(f, v);
-            }
-        }
     }
+}
+
+/// Sets a derived field, leaving it missing where the arithmetic gave no number.
+fn set(row: &mut Row, field: Field, v: f64) {
+    if v.is_finite() {
+        row.set(field, v);
+    }
+}
+
+/// Distance from the raw GPS position to the fused one, with a 3D fix and both known.
+fn gps_offset(row: &Row) -> Option<f64> {
+    if !row.get(Field::FixType).is_some_and(|f| f >= 3.0) {
+        return None;
+    }
+    let (glat, glon) = (row.get(Field::GpsLat)?, row.get(Field::GpsLon)?);
+    let (lat, lon) = (row.get(Field::Lat)?, row.get(Field::Lon)?);
+    ((glat != 0.0 || glon != 0.0) && (lat != 0.0 || lon != 0.0))
+        .then(|| ground_distance_m(glat, glon, lat, lon))
+}
+
+/// Lowest and highest output of the motors, as a share of their range; `None` unless at
+/// least two motors report, every one of them driven (an output at 0 is not).
+fn motor_range(row: &Row, servos: &[usize]) -> Option<(f64, f64)> {
+    if servos.len() < 2 {
+        return None;
+    }
+    let mut range = (f64::MAX, f64::MIN);
+    for &i in servos {
+        let us = row.get(*Field::SERVOS.get(i)?).filter(|v| *v > 0.0)?;
+        let share = (us - PWM_MIN_US) / PWM_RANGE_US * 100.0;
+        range = (range.0.min(share), range.1.max(share));
+    }
+    Some(range)
 }
 
 /// Distance on the ground between two WGS-84 points, metres (equirectangular: exact
@@ -273,17 +281,6 @@ pub fn imu_disagreement(row: &Row) -> Option<(f64, f64)> {
     let gyro: Vec<[f64; 3]> = imus.iter().map(|i| i.1).collect();
     Some((largest_pair_distance(&accel), largest_pair_distance(&gyro)))
 }
-
-const SERVOS: [Field; 8] = [
-    Field::Servo1,
-    Field::Servo2,
-    Field::Servo3,
-    Field::Servo4,
-    Field::Servo5,
-    Field::Servo6,
-    Field::Servo7,
-    Field::Servo8,
-];
 
 #[cfg(test)]
 mod tests {

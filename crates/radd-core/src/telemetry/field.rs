@@ -174,6 +174,18 @@ fields! {
 impl Field {
     pub const COUNT: usize = FIELDS.len();
 
+    /// The servo (motor) outputs a row carries, output 1 first.
+    pub const SERVOS: [Field; 8] = [
+        Field::Servo1,
+        Field::Servo2,
+        Field::Servo3,
+        Field::Servo4,
+        Field::Servo5,
+        Field::Servo6,
+        Field::Servo7,
+        Field::Servo8,
+    ];
+
     pub fn index(self) -> usize {
         self as usize
     }

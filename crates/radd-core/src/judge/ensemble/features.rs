@@ -211,17 +211,6 @@ fn need(row: &Row, field: Field) -> Result<f64, Unavailable> {
     row.get(field).ok_or(Unavailable::Missing(field))
 }
 
-const MOTORS: [Field; 8] = [
-    Field::Servo1,
-    Field::Servo2,
-    Field::Servo3,
-    Field::Servo4,
-    Field::Servo5,
-    Field::Servo6,
-    Field::Servo7,
-    Field::Servo8,
-];
-
 const CLIPS: [Field; 3] = [Field::Clipping0, Field::Clipping1, Field::Clipping2];
 
 impl FeatureState {
@@ -258,7 +247,7 @@ impl FeatureState {
             Feature::MotorSpread => {
                 // Outputs at 0 are channels with nothing configured, not stopped motors
                 // (a stopped motor still gets its minimum PWM).
-                let active: Vec<f64> = MOTORS
+                let active: Vec<f64> = Field::SERVOS
                     .iter()
                     .filter_map(|&m| row.get(m))
                     .filter(|&v| v > 0.0)
@@ -459,7 +448,7 @@ mod tests {
     #[test]
     fn motor_spread_and_imu_disagreement() {
         let mut r = row(0.0);
-        for (m, v) in MOTORS
+        for (m, v) in Field::SERVOS
             .iter()
             .zip([1500.0, 1520.0, 1700.0, 1490.0, 0.0, 0.0, 0.0, 0.0])
         {
