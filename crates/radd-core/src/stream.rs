@@ -10,6 +10,7 @@ use crate::phase::PhaseTracker;
 use crate::source::{self, OpenError, OpenOptions, Source};
 use crate::stop::StopToken;
 use crate::telemetry::assemble::{Assembler, AssemblerConfig, ClockStats, Notice};
+use crate::telemetry::derived::Deriver;
 use crate::telemetry::row::{Phase, Row};
 use crate::telemetry::watchdog::Silence;
 use crate::vehicle::{ArmedBy, Vehicle};
@@ -44,6 +45,9 @@ pub struct RowStream {
     assembler: Assembler,
     tracker: PhaseTracker,
     landed: LandedTracker,
+    derived: Deriver,
+    /// The boot of the last row derived from: a reboot starts the derived fields afresh.
+    derived_boot: u32,
     /// Every kind of armed evidence the rows used, in the order first seen.
     armed_evidence: Vec<ArmedBy>,
     ready: VecDeque<Item>,
@@ -61,6 +65,8 @@ impl RowStream {
             assembler: Assembler::new(config),
             tracker: PhaseTracker::new(),
             landed: LandedTracker::new(),
+            derived: Deriver::default(),
+            derived_boot: 0,
             armed_evidence: Vec::new(),
             ready: VecDeque::new(),
             scratch: Vec::new(),
@@ -139,6 +145,19 @@ impl RowStream {
                 }
             }
             self.landed.update(&mut row, self.assembler.vehicle().kind);
+            // After the landed state is settled: the pack is fitted in flight only.
+            if row.boot != self.derived_boot {
+                self.derived = Deriver::default();
+                self.derived_boot = row.boot;
+            } else if row.gap_before {
+                self.derived.reset();
+            }
+            let motor_servos = self.assembler.motor_servos();
+            self.derived.derive(
+                &mut row,
+                motor_servos.as_deref(),
+                self.assembler.vehicle().cells,
+            );
             self.tracker.update(&mut row);
             self.ready.push_back(Item::Row(Box::new(row)));
         }

@@ -17,7 +17,7 @@ use std::collections::{HashMap, VecDeque};
 use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
 
 use super::clock::{Received, ReceiverClock, Tick, VehicleClock};
-use super::derived::{Deriver, ground_distance_m};
+use super::derived::ground_distance_m;
 use super::field::{Combine, FIELDS, Field};
 use super::mapping::{self, Format};
 use super::row::{Latency, MessageGap, Row, TextEvent};
@@ -227,7 +227,6 @@ pub struct Assembler {
     /// is then not read for it.
     has_landed_state: bool,
     identity: IdentityTracker,
-    derived: Deriver,
     /// Fields whose last value carries over to later rows (home, mission item).
     sticky: Vec<(Field, f64)>,
     pending: HashMap<String, (f64, String, &'static str)>,
@@ -287,7 +286,6 @@ impl Assembler {
             landed: None,
             has_landed_state: false,
             identity: IdentityTracker::new(),
-            derived: Deriver::default(),
             sticky: Vec::new(),
             pending: HashMap::new(),
             last_seen: HashMap::new(),
@@ -323,6 +321,12 @@ impl Assembler {
         self.identity.vehicle()
     }
 
+    /// The row's servo fields that drive the vehicle's motors, as far as known
+    /// ([`IdentityTracker::motor_servos`]).
+    pub fn motor_servos(&self) -> Option<Vec<usize>> {
+        self.identity.motor_servos()
+    }
+
     /// What the stream should report about other systems since the last call.
     pub fn take_reports(&mut self) -> Vec<String> {
         std::mem::take(&mut self.reports)
@@ -354,12 +358,6 @@ impl Assembler {
             Event::Row(row) => {
                 self.flush(out);
                 let mut row = *row;
-                let motor_servos = self.identity.motor_servos();
-                self.derived.derive(
-                    &mut row,
-                    motor_servos.as_deref(),
-                    self.identity.vehicle().cells,
-                );
                 row.gap_before |= std::mem::take(&mut self.gap_next);
                 out.push(row);
             }
@@ -679,7 +677,6 @@ impl Assembler {
     /// A new boot: nothing the vehicle said before it describes the vehicle after it.
     fn reset_for_new_boot(&mut self) {
         self.mark_gap();
-        self.derived = Deriver::default();
         self.mode = None;
         self.armed = None;
         self.armed_by = None;
@@ -761,7 +758,6 @@ impl Assembler {
     /// Data may be missing from here on: the next row gets `gap_before`.
     fn mark_gap(&mut self) {
         self.gap_next = true;
-        self.derived.reset();
     }
 
     /// Whether a command sent to system `target` is one the vehicle must answer: sent to
@@ -1063,12 +1059,6 @@ impl Assembler {
         }
         self.identity
             .battery(row.get(Field::BatteryVoltage), row.armed);
-        let motor_servos = self.identity.motor_servos();
-        self.derived.derive(
-            &mut row,
-            motor_servos.as_deref(),
-            self.identity.vehicle().cells,
-        );
         row.events = b.events;
         row.latencies = b.latencies;
         row.boot = b.boot;
