@@ -83,6 +83,30 @@ impl Score {
     pub fn precision(&self) -> Option<f64> {
         ratio(self.tp, self.tp + self.fp)
     }
+    /// Median onset-to-alert time of the faults that were alerted.
+    pub fn median_time_to_alert(&self) -> Option<f64> {
+        let mut t: Vec<f64> = self.time_to_alert.iter().flatten().copied().collect();
+        if t.is_empty() {
+            return None;
+        }
+        t.sort_by(f64::total_cmp);
+        let mid = t.len() / 2;
+        Some(if t.len() % 2 == 0 {
+            f64::midpoint(t[mid - 1], t[mid])
+        } else {
+            t[mid]
+        })
+    }
+
+    /// The slowest onset-to-alert time of the faults that were alerted.
+    pub fn worst_time_to_alert(&self) -> Option<f64> {
+        self.time_to_alert
+            .iter()
+            .flatten()
+            .copied()
+            .reduce(f64::max)
+    }
+
     pub fn f1(&self) -> Option<f64> {
         let (p, r) = (self.precision()?, self.recall()?);
         (p + r > 0.0).then(|| 2.0 * p * r / (p + r))
@@ -160,11 +184,13 @@ pub fn score_flight(
             .filter(|a| !entry.faults.iter().any(|w| overlaps(a, w)))
             .count();
     }
+    // An alert is known once the row that raised it is complete, at the end of its bucket:
+    // that, not the bucket's start, is when the operator can see it.
     for w in &entry.faults {
         let first = alerts
             .iter()
             .filter(|a| overlaps(a, w))
-            .map(|a| (a.start - w.onset).max(0.0))
+            .map(|a| (a.start + period - w.onset).max(0.0))
             .reduce(f64::min);
         s.time_to_alert.push(first);
     }
@@ -356,8 +382,8 @@ mod tests {
         assert_eq!((s.tp, s.fn_, s.fp), (8, 2, 1));
         assert_eq!(
             s.time_to_alert,
-            vec![Some(3.0)],
-            "two of three rows flagged at 13"
+            vec![Some(4.0)],
+            "two of three rows flagged by row 13, known when it ends at 14"
         );
         assert_eq!(s.false_alarms, 0);
         let whole = FlightEntry {

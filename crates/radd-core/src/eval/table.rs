@@ -64,20 +64,22 @@ pub fn render_table(r: &Report) -> String {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "{:<34} {:>7} {:>7} {:>6} {:>6} {:>9} {:>10}",
+        "{:<34} {:>7} {:>7} {:>6} {:>6} {:>9} {:>10} {:>9} {:>9}",
         "variant (fault + held-out flights)",
         "recall%",
         "prec%",
         "F1%",
         "FPR%",
         "FA/hour",
-        "alerted"
+        "alerted",
+        "median s",
+        "worst s"
     );
     for (name, s) in &r.overall {
         let alerted = s.time_to_alert.iter().filter(|t| t.is_some()).count();
         let _ = writeln!(
             out,
-            "{:<34} {:>7} {:>7} {:>6} {:>6} {:>9} {:>10}",
+            "{:<34} {:>7} {:>7} {:>6} {:>6} {:>9} {:>10} {:>9} {:>9}",
             name,
             pct(s.recall()),
             pct(s.precision()),
@@ -86,6 +88,8 @@ pub fn render_table(r: &Report) -> String {
             s.false_alarms_per_hour()
                 .map_or("-".into(), |v| format!("{v:.1}")),
             format!("{alerted}/{}", s.time_to_alert.len()),
+            seconds(s.median_time_to_alert()),
+            seconds(s.worst_time_to_alert()),
         );
     }
     if !r.frames.is_empty() {
@@ -114,13 +118,17 @@ pub fn render_table(r: &Report) -> String {
     out
 }
 
+fn seconds(t: Option<f64>) -> String {
+    t.map_or("-".into(), |t| format!("{t:.1}"))
+}
+
 fn detect(times: &[Option<f64>]) -> String {
     if times.is_empty() {
         return "-".into();
     }
     times
         .iter()
-        .map(|t| t.map_or("never".into(), |t| format!("{t:.0}")))
+        .map(|t| t.map_or("never".into(), |t| format!("{t:.1}")))
         .collect::<Vec<_>>()
         .join(",")
 }
