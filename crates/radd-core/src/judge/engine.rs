@@ -298,12 +298,7 @@ impl Engine {
     /// Judges a row and moves the window; returns the alert raised or cleared by it.
     pub fn step(&mut self, row: Row) -> (Judged, Option<Change>) {
         let judged = self.judge.judge(row);
-        let change = self.window.push(
-            judged.row.t,
-            judged.row.phase,
-            judged.decision.anomalous(),
-            &judged.decision.reasons(),
-        );
+        let change = self.window.push_judged(&judged);
         (judged, change)
     }
 

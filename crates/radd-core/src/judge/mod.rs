@@ -8,4 +8,5 @@ pub mod matrix;
 pub mod profile;
 pub mod rules;
 pub mod severity;
+pub mod summary;
 pub mod window;

@@ -13,6 +13,16 @@ pub enum Severity {
 }
 
 impl Severity {
+    /// Parses `info`, `warning` or `critical`.
+    pub fn from_name(s: &str) -> Option<Severity> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "info" => Some(Severity::Info),
+            "warning" => Some(Severity::Warning),
+            "critical" => Some(Severity::Critical),
+            _ => None,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Severity::Info => "info",

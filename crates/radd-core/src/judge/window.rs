@@ -5,9 +5,26 @@ use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use serde::Serialize;
 
+use super::ensemble::model::MODELS;
+use super::matrix::Judged;
 use super::severity::Severity;
-use crate::telemetry::row::Phase;
+use super::summary::{self, Finding, Summary};
+use crate::telemetry::row::{Phase, TextEvent};
 use crate::telemetry::watchdog::Silence;
+
+/// The reason an alert is named by: most rows flagged; on a tie a rule before a model
+/// (a rule names the field that went wrong), then by name, so the choice is stable.
+pub fn top_reason(reasons: &BTreeMap<String, usize>) -> Option<&str> {
+    let is_model = |r: &str| MODELS.contains(&r);
+    reasons
+        .iter()
+        .min_by(|(a, na), (b, nb)| {
+            nb.cmp(na)
+                .then(is_model(a).cmp(&is_model(b)))
+                .then(a.cmp(b))
+        })
+        .map(|(r, _)| r.as_str())
+}
 
 /// The reason a silence alert names for a silent message type.
 pub fn silence_reason(message: &str) -> String {
@@ -36,6 +53,49 @@ pub fn default_window() -> WindowConfig {
 
 /// Longest window in rows.
 pub const MAX_WINDOW: usize = 10_000;
+
+/// A window's length as given: in rows, or in seconds (the same time at any row rate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WindowLength {
+    Rows(usize),
+    Seconds(f64),
+}
+
+impl WindowLength {
+    /// Parses `5` (rows) or `2s` / `1.5s` (seconds).
+    ///
+    /// # Errors
+    /// Neither a whole number nor a number of seconds above 0.
+    pub fn parse(s: &str) -> Result<WindowLength, String> {
+        let s = s.trim();
+        if let Some(secs) = s.strip_suffix('s') {
+            return match secs.trim().parse::<f64>() {
+                Ok(v) if v.is_finite() && v > 0.0 => Ok(WindowLength::Seconds(v)),
+                _ => Err(format!("`{s}` is not a number of seconds above 0")),
+            };
+        }
+        s.parse::<usize>()
+            .map(WindowLength::Rows)
+            .map_err(|_| format!("`{s}` is neither a number of rows (5) nor of seconds (2s)"))
+    }
+
+    /// Rows at `rate_hz` rows per second: at least one.
+    pub fn rows_at(self, rate_hz: f64) -> usize {
+        match self {
+            WindowLength::Rows(n) => n,
+            WindowLength::Seconds(s) => ((s * rate_hz).round() as usize).max(1),
+        }
+    }
+}
+
+impl std::fmt::Display for WindowLength {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WindowLength::Rows(n) => write!(f, "{n}"),
+            WindowLength::Seconds(s) => write!(f, "{s}s"),
+        }
+    }
+}
 
 /// A window setting out of its range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -117,6 +177,21 @@ pub struct Alert {
     pub reasons: BTreeMap<String, usize>,
     /// Rows from the onset to the end (or, while open, to now).
     pub rows: usize,
+    /// The top reasons in plain words, most serious first ([`summary`]); empty when
+    /// the window was given bare verdicts ([`alerts_over`]).
+    pub summary: Vec<String>,
+    /// The autopilot's own warnings of the alert's moments, quoted.
+    pub autopilot: Vec<TextEvent>,
+}
+
+impl Alert {
+    /// The alert in one line for a person: its summary, else its most frequent reason.
+    pub fn headline(&self) -> String {
+        if !self.summary.is_empty() {
+            return self.summary.join("; ");
+        }
+        top_reason(&self.reasons).unwrap_or("anomaly").to_string()
+    }
 }
 
 /// Where an alert stands when it is reported: just raised, just cleared, or still open
@@ -170,12 +245,52 @@ impl Change {
     }
 }
 
+/// Passes only the alerts at or above a severity (`--min-severity`): an alert raised below
+/// it is not reported, and neither is its end.
+#[derive(Debug, Clone)]
+pub struct SeverityFilter {
+    min: Severity,
+    /// The alerts passed when raised, by kind and start, whose end is news.
+    passed: Vec<(AlertKind, f64)>,
+}
+
+impl SeverityFilter {
+    pub fn new(min: Severity) -> SeverityFilter {
+        SeverityFilter {
+            min,
+            passed: Vec::new(),
+        }
+    }
+
+    /// Whether `alert` in `state` is reported. An alert that grew more serious while open
+    /// is reported when it ends, at the severity it reached.
+    pub fn pass(&mut self, alert: &Alert, state: AlertState) -> bool {
+        let key = (alert.kind, alert.start);
+        let was_passed = self.passed.contains(&key);
+        match state {
+            AlertState::Raised => {
+                let pass = alert.severity >= self.min;
+                if pass {
+                    self.passed.push(key);
+                }
+                pass
+            }
+            AlertState::Cleared | AlertState::Open => {
+                self.passed.retain(|k| *k != key);
+                was_passed || alert.severity >= self.min
+            }
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Slot {
     t: f64,
     anomalous: bool,
     phase: Phase,
     reasons: Vec<String>,
+    findings: Vec<Finding>,
+    texts: Vec<TextEvent>,
 }
 
 /// An alert raised at once, open while any of its conditions holds.
@@ -192,6 +307,8 @@ pub struct Window {
     slots: VecDeque<Slot>,
     anomalous: usize,
     open: Option<Alert>,
+    /// The open alert's reasons as they accumulate.
+    summary: Summary,
     immediate: Vec<Immediate>,
 }
 
@@ -202,6 +319,7 @@ impl Window {
             slots: VecDeque::with_capacity(config.length),
             anomalous: 0,
             open: None,
+            summary: Summary::default(),
             immediate: Vec::new(),
         }
     }
@@ -236,6 +354,8 @@ impl Window {
             phases: vec![phase],
             reasons: BTreeMap::from([(condition.to_string(), 1)]),
             rows: 0,
+            summary: Vec::new(),
+            autopilot: Vec::new(),
         };
         self.immediate.push(Immediate {
             alert: alert.clone(),
@@ -300,6 +420,7 @@ impl Window {
     }
 
     /// Feeds one row's verdict; `reasons` are the rule ids and model names that flagged it.
+    /// An alert raised from bare verdicts has no summary and is a warning.
     pub fn push(
         &mut self,
         t: f64,
@@ -307,13 +428,43 @@ impl Window {
         anomalous: bool,
         reasons: &[&str],
     ) -> Option<Change> {
-        self.slots.push_back(Slot {
+        self.push_slot(Slot {
             t,
             anomalous,
             phase,
             reasons: reasons.iter().map(|r| (*r).to_string()).collect(),
-        });
+            findings: Vec::new(),
+            texts: Vec::new(),
+        })
+    }
+
+    /// Feeds one judged row: its alert, if it raises one, says in words why and is as
+    /// serious as its most serious reason.
+    pub fn push_judged(&mut self, j: &Judged) -> Option<Change> {
+        let anomalous = j.decision.anomalous();
+        self.push_slot(Slot {
+            t: j.row.t,
+            anomalous,
+            phase: j.row.phase,
+            reasons: j
+                .decision
+                .reasons()
+                .iter()
+                .map(|r| (*r).to_string())
+                .collect(),
+            findings: if anomalous {
+                summary::findings(j)
+            } else {
+                Vec::new()
+            },
+            texts: j.row.events.clone(),
+        })
+    }
+
+    fn push_slot(&mut self, slot: Slot) -> Option<Change> {
+        let (t, phase, anomalous) = (slot.t, slot.phase, slot.anomalous);
         self.anomalous += usize::from(anomalous);
+        self.slots.push_back(slot);
         if self.slots.len() > self.config.length {
             if let Some(old) = self.slots.pop_front() {
                 self.anomalous -= usize::from(old.anomalous);
@@ -323,6 +474,7 @@ impl Window {
             i.alert.rows += 1;
         }
         let share = self.share();
+        let newest = self.slots.back()?;
         match self.open.as_mut() {
             Some(alert) => {
                 // The row that clears the alert is not part of it.
@@ -335,7 +487,11 @@ impl Window {
                 if !alert.phases.contains(&phase) {
                     alert.phases.push(phase);
                 }
-                count_reasons(&mut alert.reasons, reasons);
+                let reasons: Vec<&str> = newest.reasons.iter().map(String::as_str).collect();
+                count_reasons(&mut alert.reasons, &reasons);
+                self.summary.add(&newest.findings);
+                self.summary.add_texts(&newest.texts);
+                sync_summary(alert, &self.summary);
                 None
             }
             None if share >= self.config.threshold && anomalous => {
@@ -354,7 +510,15 @@ impl Window {
                     phases: Vec::new(),
                     reasons: BTreeMap::new(),
                     rows: self.slots.len() - first,
+                    summary: Vec::new(),
+                    autopilot: Vec::new(),
                 };
+                self.summary = Summary::default();
+                // The autopilot's texts of the whole window, the rows before the onset
+                // included: its own warning often comes first.
+                for slot in &self.slots {
+                    self.summary.add_texts(&slot.texts);
+                }
                 for slot in self.slots.iter().filter(|s| s.anomalous) {
                     if !alert.phases.contains(&slot.phase) {
                         alert.phases.push(slot.phase);
@@ -362,7 +526,9 @@ impl Window {
                     for r in &slot.reasons {
                         *alert.reasons.entry(r.clone()).or_default() += 1;
                     }
+                    self.summary.add(&slot.findings);
                 }
+                sync_summary(&mut alert, &self.summary);
                 self.open = Some(alert.clone());
                 Some(Change::Raised(alert))
             }
@@ -373,6 +539,16 @@ impl Window {
     /// Ends the stream: an alert still open stays open (`end` = None) and is returned.
     pub fn finish(&mut self) -> Option<Alert> {
         self.open.take()
+    }
+}
+
+/// Puts the summary so far into the alert: its words, its quotes and its severity (an
+/// alert given no findings stays a warning).
+fn sync_summary(alert: &mut Alert, summary: &Summary) {
+    alert.summary = summary.reasons();
+    alert.autopilot = summary.texts().to_vec();
+    if let Some(s) = summary.severity() {
+        alert.severity = s;
     }
 }
 
@@ -517,6 +693,17 @@ mod tests {
     }
 
     #[test]
+    fn a_window_in_seconds_is_the_same_time_at_any_rate() {
+        assert_eq!(WindowLength::parse("5"), Ok(WindowLength::Rows(5)));
+        let two = WindowLength::parse("2s").expect("seconds");
+        assert_eq!((two.rows_at(1.0), two.rows_at(5.0)), (2, 10));
+        assert_eq!(WindowLength::parse("0.1s").map(|w| w.rows_at(1.0)), Ok(1));
+        assert!(WindowLength::parse("-1s").is_err());
+        assert!(WindowLength::parse("2 rows").is_err());
+        assert_eq!(WindowLength::Rows(5).rows_at(5.0), 5);
+    }
+
+    #[test]
     fn bad_settings_are_refused_with_the_reason() {
         assert!(
             WindowConfig::new(0, 0.5, 0.0)
@@ -537,6 +724,31 @@ mod tests {
                 .contains("hysteresis")
         );
         assert!(WindowConfig::new(5, f64::NAN, 0.0).is_err());
+    }
+
+    #[test]
+    fn the_severity_filter_passes_an_alert_and_its_end_or_neither() {
+        let mut a = Alert {
+            kind: AlertKind::Window,
+            severity: Severity::Warning,
+            start: 10.0,
+            end: None,
+            onset: 9.0,
+            phases: vec![Phase::OnMission],
+            reasons: BTreeMap::new(),
+            rows: 2,
+            summary: Vec::new(),
+            autopilot: Vec::new(),
+        };
+        let mut critical = SeverityFilter::new(Severity::Critical);
+        assert!(!critical.pass(&a, AlertState::Raised));
+        assert!(!critical.pass(&a, AlertState::Cleared));
+        let mut warning = SeverityFilter::new(Severity::Warning);
+        assert!(warning.pass(&a, AlertState::Raised));
+        assert!(warning.pass(&a, AlertState::Cleared));
+        a.severity = Severity::Info;
+        assert!(!warning.pass(&a, AlertState::Raised));
+        assert!(SeverityFilter::new(Severity::Info).pass(&a, AlertState::Raised));
     }
 
     #[test]

@@ -1,63 +1,63 @@
 //! STATUSTEXT as radd sends it: the one-line alert text a ground station shows, and its
 //! split into MAVLink 2 chunks when it is longer than one message holds.
 
-use std::collections::BTreeMap;
-
 use mavlink::dialects::ardupilotmega::{MavSeverity, STATUSTEXT_DATA};
 
-use crate::judge::ensemble::model::MODELS;
 use crate::judge::severity::Severity;
-use crate::judge::window::{Alert, AlertState};
+use crate::judge::window::{Alert, AlertState, top_reason};
 
 /// STATUSTEXT's text field, in bytes.
 pub const STATUSTEXT_LEN: usize = 50;
 /// A longer text is cut to this many chunks: an alert is a headline, not a report, and a
 /// telemetry radio is slow.
 pub const MAX_CHUNKS: usize = 4;
-/// The reason an alert is named by: most rows flagged; on a tie a rule before a model
-/// (a rule names the field that went wrong), then by name, so the choice is stable.
-pub fn top_reason(reasons: &BTreeMap<String, usize>) -> Option<&str> {
-    let is_model = |r: &str| MODELS.contains(&r);
-    reasons
-        .iter()
-        .min_by(|(a, na), (b, nb)| {
-            nb.cmp(na)
-                .then(is_model(a).cmp(&is_model(b)))
-                .then(a.cmp(b))
-        })
-        .map(|(r, _)| r.as_str())
-}
-
-/// The text a ground station shows, e.g. `radd: ALERT on-mission.throttle +3 ON MISSION`
-/// and `radd: clear on-mission.throttle ON MISSION 26s`. Printable ASCII only: rule ids
-/// come from rules files anyone may write, and ground stations differ on UTF-8.
+/// The text a ground station shows, one message of at most [`STATUSTEXT_LEN`] bytes: the
+/// alert's first reason in words, e.g. `radd: motor 1 at 100 % output, lowest 52 %` and
+/// `radd: clear 26s: motor 1 at 100 % output, lowest 52 %` (the severity travels in the
+/// message's own field). An alert without a summary names its most frequent reason and
+/// phase, e.g. `radd: ALERT on-mission.throttle +3 ON MISSION`. Printable ASCII only:
+/// rule ids come from rules files anyone may write, and ground stations differ on UTF-8.
 pub fn statustext_text(alert: &Alert, state: AlertState) -> String {
-    let top = top_reason(&alert.reasons).unwrap_or("anomaly");
-    let others = alert.reasons.len().saturating_sub(1);
-    let more = if others > 0 && state == AlertState::Raised {
-        format!(" +{others}")
-    } else {
-        String::new()
+    let text = match alert.summary.first() {
+        Some(reason) => match (state, alert.end) {
+            (AlertState::Raised, _) => format!("radd: {reason}"),
+            (_, Some(end)) => format!("radd: clear {:.0}s: {reason}", end - alert.start),
+            _ => format!("radd: open: {reason}"),
+        },
+        None => {
+            let top = top_reason(&alert.reasons).unwrap_or("anomaly");
+            let others = alert.reasons.len().saturating_sub(1);
+            let more = if others > 0 && state == AlertState::Raised {
+                format!(" +{others}")
+            } else {
+                String::new()
+            };
+            let phase = alert.phases.first().map_or("", |p| p.name());
+            match (state, alert.end) {
+                (AlertState::Raised, _) => format!("radd: ALERT {top}{more} {phase}"),
+                (_, Some(end)) => format!("radd: clear {top} {phase} {:.0}s", end - alert.start),
+                _ => format!("radd: open {top} {phase}"),
+            }
+        }
     };
-    let phase = alert.phases.first().map_or("", |p| p.name());
-    let text = match (state, alert.end) {
-        (AlertState::Raised, _) => format!("radd: ALERT {top}{more} {phase}"),
-        (_, Some(end)) => format!("radd: clear {top} {phase} {:.0}s", end - alert.start),
-        _ => format!("radd: open {top} {phase}"),
-    };
-    ascii(&crate::text::sanitize(&text))
+    let mut text = ascii(&crate::text::sanitize(&text));
+    text.truncate(STATUSTEXT_LEN);
+    text
 }
 
+/// Printable ASCII: the units a summary uses spelt out, anything else a `?`.
 fn ascii(s: &str) -> String {
-    s.chars()
-        .map(|c| {
-            if c.is_ascii_graphic() || c == ' ' {
-                c
-            } else {
-                '?'
-            }
-        })
-        .collect()
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '°' => out.push_str("deg"),
+            'µ' => out.push('u'),
+            '—' | '–' => out.push('-'),
+            c if c.is_ascii_graphic() || c == ' ' => out.push(c),
+            _ => out.push('?'),
+        }
+    }
+    out
 }
 
 /// Splits `text` into STATUSTEXT messages. One that fits is sent alone with `id` 0 (shown
@@ -103,6 +103,8 @@ pub fn mav_severity(severity: Severity) -> MavSeverity {
 
 #[cfg(test)]
 mod tests {
+    use std::collections::BTreeMap;
+
     use super::*;
     use crate::telemetry::row::Phase;
 
@@ -116,6 +118,8 @@ mod tests {
             phases: vec![Phase::OnMission, Phase::Landing],
             reasons: reasons.iter().map(|(r, n)| (r.to_string(), *n)).collect(),
             rows: 3,
+            summary: Vec::new(),
+            autopilot: Vec::new(),
         }
     }
 
@@ -143,6 +147,21 @@ mod tests {
             "radd: clear on-mission.throttle ON MISSION 26s"
         );
         assert!(statustext_text(&a, AlertState::Raised).len() <= STATUSTEXT_LEN);
+    }
+
+    #[test]
+    fn a_summary_goes_out_as_its_first_reason_in_one_message() {
+        let mut a = alert(&[("multirotor.roll-tracking", 3)], Some(106.0));
+        a.summary = vec![
+            "roll 64° against 7° commanded while the motors are saturated".into(),
+            "motor 1 at 95 % output, lowest 15 %".into(),
+        ];
+        let raised = statustext_text(&a, AlertState::Raised);
+        assert_eq!(raised, "radd: roll 64deg against 7deg commanded while the ");
+        assert_eq!(raised.len(), STATUSTEXT_LEN);
+        assert!(
+            statustext_text(&a, AlertState::Cleared).starts_with("radd: clear 26s: roll 64deg")
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod alert_summaries;
 mod dataflash_arming;
 mod dataflash_features;
 mod dataflash_real;

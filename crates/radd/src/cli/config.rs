@@ -22,10 +22,12 @@ pub struct WatchConfig {
     /// Seconds.
     pub on_alert_timeout: Option<f64>,
     pub alerts_log: Option<PathBuf>,
+    pub min_severity: Option<radd_core::judge::severity::Severity>,
     pub rules: Option<Vec<PathBuf>>,
     pub model: Option<PathBuf>,
     pub profile: Option<PathBuf>,
-    pub window: Option<usize>,
+    /// Rows (`7`) or seconds (`"2s"`).
+    pub window: Option<WindowSetting>,
     pub threshold: Option<f64>,
     pub hysteresis: Option<f64>,
     pub rate: Option<f64>,
@@ -34,6 +36,13 @@ pub struct WatchConfig {
     pub reconnect_for: Option<ReconnectSetting>,
     /// Seconds.
     pub silence: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum WindowSetting {
+    Rows(usize),
+    Text(String),
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -119,10 +128,18 @@ pub fn apply_watch_config(args: &mut WatchArgs, m: &clap::ArgMatches) -> anyhow:
         cfg.on_alert_timeout
     );
     take!("alerts_log", args.alerts_log, cfg.alerts_log.map(Some));
+    take!("min_severity", args.min_severity, cfg.min_severity);
     take!("rules", args.judge.rules, cfg.rules);
     take!("model", args.judge.model, cfg.model.map(Some));
     take!("profile", args.judge.profile, cfg.profile.map(Some));
-    take!("window", args.judge.window, cfg.window);
+    let window = match cfg.window {
+        Some(WindowSetting::Rows(n)) => Some(radd_core::judge::window::WindowLength::Rows(n)),
+        Some(WindowSetting::Text(t)) => {
+            Some(radd_core::judge::window::WindowLength::parse(&t).map_err(|e| bad("window", e))?)
+        }
+        None => None,
+    };
+    take!("window", args.judge.window, window);
     take!("threshold", args.judge.threshold, cfg.threshold);
     take!("hysteresis", args.judge.hysteresis, cfg.hysteresis);
     take!("no_request", args.src.no_request, cfg.no_request);
@@ -169,7 +186,7 @@ mod tests {
             cfg.reconnect_for,
             Some(ReconnectSetting::Word("forever".into()))
         );
-        assert_eq!(cfg.window, Some(7));
+        assert_eq!(cfg.window, Some(WindowSetting::Rows(7)));
         let e = WatchConfig::parse("notfy = []\n").unwrap_err().to_string();
         assert!(e.contains("notfy") && e.contains("line 1"), "{e}");
         let e = WatchConfig::parse("sysid = 300\n").unwrap_err().to_string();

@@ -10,7 +10,8 @@ use clap::error::ErrorKind;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use radd_core::judge::engine::EngineConfig;
 use radd_core::judge::rules::mine::MineConfig;
-use radd_core::judge::window::{self, WindowConfig, WindowError};
+use radd_core::judge::severity::Severity;
+use radd_core::judge::window::{self, WindowConfig, WindowError, WindowLength};
 
 use crate::notify::{DEFAULT_COMPID, DEFAULT_HOOK_TIMEOUT, DEFAULT_SYSID, Notify};
 use crate::report::Format;
@@ -153,6 +154,10 @@ pub struct WatchArgs {
     /// Append each alert as a JSON line to FILE.
     #[arg(long, value_name = "FILE")]
     pub alerts_log: Option<PathBuf>,
+    /// Pass on only alerts at least this serious (info, warning, critical), to every
+    /// notifier; the exit code counts only those.
+    #[arg(long, value_name = "SEVERITY", default_value = "info", value_parser = parse::severity)]
+    pub min_severity: Severity,
 }
 
 #[derive(clap::Args)]
@@ -218,7 +223,7 @@ pub struct RowsArgs {
 #[derive(clap::Args)]
 pub struct JudgeArgs {
     /// A rules file (TOML); repeat the flag for more than one. Default: the built-in
-    /// copter and domain rules.
+    /// multirotor and domain rules.
     #[arg(long, value_name = "FILE")]
     pub rules: Vec<PathBuf>,
     /// Trained ensemble model (JSON) from `radd train`. Default: no ensemble, the rules
@@ -229,9 +234,9 @@ pub struct JudgeArgs {
     /// its model votes, while the vehicle is the one it was learnt on.
     #[arg(long, value_name = "FILE", conflicts_with = "model")]
     pub profile: Option<PathBuf>,
-    /// Window length in rows.
-    #[arg(long, default_value_t = window::DEFAULT_WINDOW)]
-    pub window: usize,
+    /// Window length: rows (`5`), or seconds (`2s`: the same time at any --rate).
+    #[arg(long, default_value_t = WindowLength::Rows(window::DEFAULT_WINDOW), value_parser = WindowLength::parse)]
+    pub window: WindowLength,
     /// Share of anomalous rows in the window that raises an alert.
     #[arg(long, default_value_t = window::DEFAULT_THRESHOLD)]
     pub threshold: f64,
@@ -252,6 +257,10 @@ pub struct CheckArgs {
     /// Print only alerts, not every row.
     #[arg(long)]
     pub alerts_only: bool,
+    /// Report only alerts at least this serious (info, warning, critical); the exit code
+    /// counts only those.
+    #[arg(long, value_name = "SEVERITY", default_value = "info", value_parser = parse::severity)]
+    pub min_severity: Severity,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -365,10 +374,16 @@ pub enum RowsFormat {
 }
 
 impl JudgeArgs {
+    /// The window in rows at `rate_hz` rows per second.
+    ///
     /// # Errors
     /// The window settings are out of range.
-    pub fn engine_config(&self) -> Result<EngineConfig, WindowError> {
-        let window = WindowConfig::new(self.window, self.threshold, self.hysteresis)?;
+    pub fn engine_config(&self, rate_hz: f64) -> Result<EngineConfig, WindowError> {
+        let window = WindowConfig::new(
+            self.window.rows_at(rate_hz),
+            self.threshold,
+            self.hysteresis,
+        )?;
         Ok(EngineConfig {
             rules: self.rules.clone(),
             model: self.model.clone(),

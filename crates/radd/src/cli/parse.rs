@@ -1,5 +1,6 @@
 //! Values clap parses with radd's own rules: rates and link give-up times.
 
+use radd_core::judge::severity::Severity;
 use std::time::Duration;
 
 /// Rows per second: above 0, at most 1000.
@@ -13,6 +14,14 @@ pub fn rate(s: &str) -> Result<f64, String> {
     } else {
         Err("the rate must be above 0 and at most 1000 rows per second".into())
     }
+}
+
+/// `--min-severity`: info, warning or critical.
+///
+/// # Errors
+/// Another word.
+pub fn severity(s: &str) -> Result<Severity, String> {
+    Severity::from_name(s).ok_or_else(|| format!("`{s}` is not info, warning or critical"))
 }
 
 /// How long a live link may be down before radd gives up; `None` = never.

@@ -4,7 +4,7 @@ use std::io::{self, BufWriter};
 
 use radd_core::StopToken;
 use radd_core::judge::engine::Engine;
-use radd_core::judge::window::AlertState;
+use radd_core::judge::window::{AlertState, SeverityFilter};
 
 use super::outcome::{Outcome, judged};
 use super::stream::{DEFAULT_GIVE_UP, Judgement, is_live, judge_stream, open_stream, summary};
@@ -14,31 +14,32 @@ use crate::report::Sink;
 /// # Errors
 /// The engine or the source cannot be opened, or stdout cannot be written.
 pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
-    let cfg = args.judge.engine_config()?;
+    let cfg = args.judge.engine_config(args.src.rate)?;
     let mut engine = Engine::new(&cfg)?;
     let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
     let out = BufWriter::new(io::stdout().lock());
     let mut sink = Sink::new(out, args.format, args.alerts_only, is_live(&args.src))?;
     let mut raised = false;
+    let mut filter = SeverityFilter::new(args.min_severity);
     judge_stream(&mut stream, &mut engine, stop, |j| {
-        match j {
+        let change = match j {
             Judgement::Row(judged, change) => {
                 sink.row(&judged)?;
-                if let Some(change) = change {
-                    raised |= change.state() == AlertState::Raised;
-                    sink.alert(change.alert(), change.state())?;
-                }
+                change
             }
-            Judgement::Alert(change, _) => {
-                raised |= change.state() == AlertState::Raised;
-                sink.alert(change.alert(), change.state())?;
-            }
+            Judgement::Alert(change, _) => Some(change),
+        };
+        if let Some(change) = change.filter(|c| filter.pass(c.alert(), c.state())) {
+            raised |= change.state() == AlertState::Raised;
+            sink.alert(change.alert(), change.state())?;
         }
         sink.end_row()?;
         Ok(())
     })?;
     for open in engine.finish() {
-        sink.alert(&open, AlertState::Open)?;
+        if filter.pass(&open, AlertState::Open) {
+            sink.alert(&open, AlertState::Open)?;
+        }
     }
     sink.flush()?;
     summary(&stream);

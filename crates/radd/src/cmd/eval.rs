@@ -12,7 +12,7 @@ use crate::cli::{EvalArgs, EvalFormat};
 /// Bad window settings, a manifest that cannot be used, a flight that cannot be judged,
 /// or stdout cannot be written.
 pub fn run(args: &EvalArgs) -> anyhow::Result<Outcome> {
-    let cfg = args.judge.engine_config()?;
+    let cfg = args.judge.engine_config(args.rate)?;
     let (manifest, base) = eval::load_manifest(&args.manifest)?;
     // The variants "each model alone" are the detectors of the model that judges.
     let models = Judge::new(&cfg)?.model_names();

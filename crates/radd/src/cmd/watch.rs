@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use radd_core::StopToken;
 use radd_core::judge::engine::Engine;
-use radd_core::judge::window::AlertState;
+use radd_core::judge::window::{AlertState, SeverityFilter};
 
 use super::outcome::{Outcome, judged};
 use super::stream::{Judgement, judge_stream, open_stream, summary};
@@ -28,7 +28,7 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
         t.is_finite() && t > 0.0 && t <= 86_400.0,
         "--on-alert-timeout must be above 0 and at most 86400 seconds, not {t}"
     );
-    let cfg = args.judge.engine_config()?;
+    let cfg = args.judge.engine_config(args.src.rate)?;
     let mut engine = Engine::new(&cfg)?;
     // Opened before the link: a bad path is refused before anything is awaited.
     let alerts_log = args
@@ -62,6 +62,7 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
     notifiers.add(Stdout::new(io::stdout().lock()));
     let mut raised = false;
     let mut last_recv = f64::NAN;
+    let mut filter = SeverityFilter::new(args.min_severity);
     judge_stream(&mut stream, &mut engine, stop, |j| {
         let (change, recv_t) = match j {
             Judgement::Row(judged, change) => {
@@ -76,6 +77,9 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
                 (change, recv_t)
             }
         };
+        if !filter.pass(change.alert(), change.state()) {
+            return Ok(());
+        }
         raised |= change.state() == AlertState::Raised;
         let ev = AlertEvent {
             alert: change.alert(),
@@ -86,6 +90,9 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
         notifiers.notify(&ev, |e| eprintln!("radd: {e}"))
     })?;
     for open in engine.finish() {
+        if !filter.pass(&open, AlertState::Open) {
+            continue;
+        }
         let ev = AlertEvent {
             alert: &open,
             state: AlertState::Open,

@@ -100,13 +100,14 @@ pub fn judged_csv_record(j: &Judged) -> Vec<String> {
 pub fn alert_csv_header() -> Vec<String> {
     [
         "state", "start", "end", "onset", "phases", "reasons", "rows", "kind", "severity",
+        "summary",
     ]
     .map(String::from)
     .to_vec()
 }
 
 /// An alert as a CSV record: state, start, end, onset, phases, reasons, rows, kind,
-/// severity.
+/// severity, summary.
 pub fn alert_csv_record(a: &Alert, state: AlertState) -> Vec<String> {
     vec![
         state.name().to_string(),
@@ -126,6 +127,7 @@ pub fn alert_csv_record(a: &Alert, state: AlertState) -> Vec<String> {
         a.rows.to_string(),
         a.kind.name().to_string(),
         a.severity.name().to_string(),
+        a.summary.join("; "),
     ]
 }
 

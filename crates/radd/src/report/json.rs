@@ -96,6 +96,16 @@ pub fn alert_json(a: &Alert, state: AlertState) -> Map<String, Value> {
     );
     obj.insert("reasons".into(), json!(a.reasons));
     obj.insert("rows".into(), json!(a.rows));
+    obj.insert("summary".into(), json!(a.summary));
+    obj.insert(
+        "autopilot".into(),
+        Value::Array(
+            a.autopilot
+                .iter()
+                .map(|e| json!({"t": num(e.t), "severity": e.severity, "text": e.text}))
+                .collect(),
+        ),
+    );
     obj
 }
 

@@ -39,33 +39,41 @@ pub fn judged_line(j: &Judged) -> String {
     )
 }
 
+/// An alert in one line: when, where, how serious, and its summary — the top reasons in
+/// words (the full evidence is in the JSON) — with the autopilot's own warnings quoted.
 pub fn alert_line(a: &Alert, state: AlertState) -> String {
     if a.kind == AlertKind::Silence {
         return silence_line(a, state);
     }
-    let reasons: Vec<String> = a.reasons.iter().map(|(k, n)| format!("{k}×{n}")).collect();
     let phases: Vec<&str> = a.phases.iter().map(|p| p.name()).collect();
+    let mut why = a.headline();
+    if !a.autopilot.is_empty() {
+        let quoted: Vec<String> = a
+            .autopilot
+            .iter()
+            .map(|e| format!("\"{}\"", e.text))
+            .collect();
+        why.push_str(&format!(" — autopilot: {}", quoted.join(", ")));
+    }
+    let severity = a.severity.name();
     match (state, a.end) {
         (AlertState::Raised, _) => format!(
-            "ALERT raised at {:.1} s (onset {:.1} s) in {}: {}",
+            "ALERT raised at {:.1} s (onset {:.1} s) in {}, {severity}: {why}",
             a.start,
             a.onset,
             phases.join(", "),
-            reasons.join(" ")
         ),
         (_, Some(end)) => format!(
-            "ALERT cleared at {end:.1} s, raised at {:.1} s, {} rows, phases {}: {}",
+            "ALERT cleared at {end:.1} s, raised at {:.1} s, {} rows, phases {}: {why}",
             a.start,
             a.rows,
             phases.join(", "),
-            reasons.join(" ")
         ),
         _ => format!(
-            "ALERT still open at the end, raised at {:.1} s, {} rows, phases {}: {}",
+            "ALERT still open at the end, raised at {:.1} s, {} rows, phases {}, {severity}: {why}",
             a.start,
             a.rows,
             phases.join(", "),
-            reasons.join(" ")
         ),
     }
 }

@@ -96,6 +96,13 @@ fn wait_until(limit: Duration, what: &str, mut cond: impl FnMut() -> bool) {
 /// Runs `radd watch tcp:… --notify statustext --alerts-log …` on the fault flight served by
 /// pymavlink at 10×; returns the alerts radd logged and what the ground station received.
 fn watch_with_a_ground_station(extra: &[&str]) -> (Vec<Value>, Vec<Value>) {
+    watch_with_a_ground_station_expecting(extra, true)
+}
+
+fn watch_with_a_ground_station_expecting(
+    extra: &[&str],
+    alerts_expected: bool,
+) -> (Vec<Value>, Vec<Value>) {
     let dir = tempfile::tempdir().unwrap();
     let recv = dir.path().join("received.jsonl");
     let alerts = dir.path().join("alerts.jsonl");
@@ -126,8 +133,9 @@ fn watch_with_a_ground_station(extra: &[&str]) -> (Vec<Value>, Vec<Value>) {
     // good (the peer ended and --reconnect-for ran out): 2.
     assert_eq!(status.code(), Some(2), "the link lost for good: {stderr}");
     assert!(stderr.contains("link lost"), "{stderr}");
-    assert!(
+    assert_eq!(
         json_lines(&alerts).iter().any(|a| a["state"] == "raised"),
+        alerts_expected,
         "an alert was raised"
     );
     assert_eq!(gcs.line().split_whitespace().next(), Some("sent"));
@@ -153,6 +161,8 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
     let (logged, texts) = watch_with_a_ground_station(&[]);
     let raised: Vec<&Value> = logged.iter().filter(|a| a["state"] == "raised").collect();
     assert!(!raised.is_empty(), "no alert raised: {logged:?}");
+    // The motor failure breaks the critical attitude and motor rules.
+    assert_eq!(raised[0]["severity"], "critical", "{logged:?}");
     for alert in &logged {
         let start = alert["start"].as_f64().unwrap();
         assert!(
@@ -167,21 +177,27 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
             (0.0..=2.0).contains(&latency),
             "{text:?} arrived {latency:.3} s after radd decided"
         );
-        // The text names one of the alert's own reasons (a rule id or a model) and its phase.
-        let reasons = alert["reasons"].as_object().unwrap();
-        assert!(
-            reasons.keys().any(|r| text.contains(r.as_str())),
-            "{text:?} names none of {reasons:?}"
+        // The text is the alert's first reason in words, in one message.
+        let first = alert["summary"][0].as_str().unwrap().replace('°', "deg");
+        let (severity, prefix) =
+            match (alert["state"].as_str().unwrap(), alert["severity"].as_str()) {
+                ("raised", Some("critical")) => (2, "radd: ".to_string()),
+                ("raised", Some("warning")) => (4, "radd: ".to_string()),
+                ("cleared", _) => (
+                    6,
+                    format!(
+                        "radd: clear {:.0}s: ",
+                        alert["end"].as_f64().unwrap() - start
+                    ),
+                ),
+                s => panic!("{s:?} over a finished link"),
+            };
+        let whole = format!("{prefix}{first}");
+        assert_eq!(text, &whole[..whole.len().min(50)]);
+        assert_eq!(
+            got["fields"]["severity"], severity,
+            "CRITICAL / WARNING / INFO"
         );
-        let phase = alert["phases"][0].as_str().unwrap();
-        assert!(text.contains(phase), "{text:?} lacks {phase}");
-        let (severity, word) = match alert["state"].as_str().unwrap() {
-            "raised" => (4, "radd: ALERT "),
-            "cleared" => (6, "radd: clear "),
-            s => panic!("state {s} over a finished link"),
-        };
-        assert!(text.starts_with(word), "{text:?}");
-        assert_eq!(got["fields"]["severity"], severity, "WARNING / INFO");
         assert_eq!(
             (got["sysid"].as_u64(), got["compid"].as_u64()),
             (Some(1), Some(191))
@@ -231,77 +247,48 @@ fn received<'a>(texts: &'a [Value], text: &str) -> Option<&'a Value> {
     (joined.trim_end_matches('\0') == text).then(|| *chunks.last().unwrap_or(&first))
 }
 
-/// A rules file with a long rule id: the text no longer fits one STATUSTEXT and goes out
-/// in chunks that pymavlink's parser takes, sharing a non-zero id per message, with the
-/// ids radd was given.
+/// An alert the ensemble alone raised (no rules given) goes out as a WARNING, with the
+/// ids radd was given; `--min-severity critical` holds it back from every notifier.
 #[test]
 #[ignore = "needs pymavlink"]
-fn a_long_alert_text_reaches_the_ground_station_in_chunks() {
+fn an_ensemble_only_alert_is_a_warning_and_min_severity_critical_holds_it_back() {
     if !pymavlink_available() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let rules = dir.path().join("long.toml");
-    let id = "on-mission.throttle-outside-what-the-normal-flights-of-this-airframe-used";
-    // The shipped on-mission.throttle rule, renamed.
-    std::fs::write(
-        &rules,
-        format!(
-            "[[rule]]\nid = \"{id}\"\nscope = \"ON MISSION\"\nfield = \"throttle\"\n\
-             min = 25.92\nmax = 49.58\nseverity = \"warning\"\n\
-             domain = {{ by = \"the watch test\", why = \"a long id\" }}\n"
-        ),
-    )
-    .unwrap();
-    let (logged, texts) = watch_with_a_ground_station(&[
+    let no_rules = dir.path().join("none.toml");
+    std::fs::write(&no_rules, "").unwrap();
+    let model = common::builtin_model();
+    let args = [
         "--rules",
-        rules.to_str().unwrap(),
+        no_rules.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
         "--sysid",
         "7",
         "--compid",
         "25",
-    ]);
-    assert!(!logged.is_empty());
-    let mut ids = Vec::new();
-    for alert in &logged {
+    ];
+    let (logged, texts) = watch_with_a_ground_station(&args);
+    let raised: Vec<&Value> = logged.iter().filter(|a| a["state"] == "raised").collect();
+    assert!(!raised.is_empty(), "{logged:?}");
+    for alert in &raised {
+        assert_eq!(alert["severity"], "warning");
         let text = alert["text"].as_str().unwrap();
-        assert!(text.contains(id), "{text:?}");
-        assert!(text.len() > 50, "{text:?}");
-        // This alert's chunks: the first one starts the text.
-        let first = texts
-            .iter()
-            .position(|m| {
-                text.starts_with(m["fields"]["text"].as_str().unwrap())
-                    && m["fields"]["chunk_seq"] == 0
-            })
-            .unwrap_or_else(|| panic!("no first chunk of {text:?}: {texts:?}"));
-        let msg_id = texts[first]["fields"]["id"].as_u64().unwrap();
-        assert_ne!(msg_id, 0, "a chunked text has a non-zero id");
-        let chunks: Vec<&Value> = texts
-            .iter()
-            .filter(|m| m["fields"]["id"] == msg_id)
-            .collect();
-        let seqs: Vec<u64> = chunks
-            .iter()
-            .map(|m| m["fields"]["chunk_seq"].as_u64().unwrap())
-            .collect();
-        assert_eq!(seqs, (0..chunks.len() as u64).collect::<Vec<_>>());
-        let joined: String = chunks
-            .iter()
-            .map(|m| m["fields"]["text"].as_str().unwrap())
-            .collect();
-        assert_eq!(joined, text);
-        for m in &chunks {
-            assert_eq!(
-                (m["sysid"].as_u64(), m["compid"].as_u64()),
-                (Some(7), Some(25))
-            );
-        }
-        ids.push(msg_id);
+        assert!(text.starts_with("radd: unusual flight data"), "{text:?}");
+        let got = received(&texts, text)
+            .unwrap_or_else(|| panic!("the ground station never got {text:?}: {texts:?}"));
+        assert_eq!(got["fields"]["severity"], 4, "WARNING");
+        assert_eq!(
+            (got["sysid"].as_u64(), got["compid"].as_u64()),
+            (Some(7), Some(25))
+        );
     }
-    let mut distinct = ids.clone();
-    distinct.dedup();
-    assert_eq!(distinct, ids, "each message its own id: {ids:?}");
+    let mut held = args.to_vec();
+    held.extend(["--min-severity", "critical"]);
+    let (logged, texts) = watch_with_a_ground_station_expecting(&held, false);
+    assert!(logged.is_empty(), "{logged:?}");
+    assert!(texts.is_empty(), "{texts:?}");
 }
 
 /// Whether any process of `group` is still alive (zombies count as gone).

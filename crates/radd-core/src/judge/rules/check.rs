@@ -342,10 +342,12 @@ fn violation(
         (s, _) => s.describe(),
     };
     let unit = rule.subject.unit();
-    let shown_unit = if matches!(unit, "bool" | "enum" | "bits" | "count" | "index" | "ratio") {
-        ""
-    } else {
-        unit
+    // A person reads angles in degrees: the sentence shows them so, whatever the row holds.
+    let (shown_unit, to_shown): (&str, fn(f64) -> f64) = match unit {
+        "rad" => ("°", f64::to_degrees),
+        "rad/s" => ("°/s", f64::to_degrees),
+        "bool" | "enum" | "bits" | "count" | "index" | "ratio" => ("", |v| v),
+        u => (u, |v| v),
     };
     let phase = match rule.scope {
         Scope::Universal => String::new(),
@@ -355,9 +357,9 @@ fn violation(
         rule.template(),
         &[
             ("subject", &subject),
-            ("value", &fmt_value(value)),
-            ("bound", &fmt_value(bound)),
-            ("distance", &fmt_value(distance)),
+            ("value", &fmt_value(to_shown(value))),
+            ("bound", &fmt_value(to_shown(bound))),
+            ("distance", &fmt_value(to_shown(distance))),
             ("unit", shown_unit),
             ("direction", direction.word()),
             ("while", &rule.scope.while_clause()),

@@ -1,0 +1,536 @@
+//! What an alert says to a person: its strongest reasons in plain words, with values and
+//! units, one per part of the vehicle (ten rules that see one falling motor are one
+//! reason), and the autopilot's own warnings of the same moments.
+//!
+//! Every anomalous row gives [`findings`]; the window keeps, for each part of the
+//! vehicle, the finding that was furthest past its bound ([`Summary`]), and ranks the
+//! parts by severity and then by that distance.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::matrix::{Judged, Violation};
+use super::severity::Severity;
+use crate::telemetry::field::Field;
+use crate::telemetry::row::{Row, TextEvent};
+
+/// How many reasons an alert's summary names.
+pub const SUMMARY_REASONS: usize = 3;
+/// How many of the autopilot's texts an alert quotes.
+pub const QUOTED_TEXTS: usize = 3;
+/// MAVLink severities up to this (0 emergency … 4 warning) are the autopilot's warnings.
+const WARNING_OR_WORSE: u8 = 4;
+
+/// The part of the vehicle a finding is about: what groups many rules into one reason.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Component {
+    Motors,
+    Attitude,
+    Altitude,
+    Battery,
+    Vibration,
+    Imu,
+    Gps,
+    Compass,
+    Navigation,
+    Wind,
+    RcInput,
+    Link,
+    Other,
+    /// The ensemble's vote: a pattern no single rule names.
+    Ensemble,
+}
+
+impl Component {
+    /// The part of the vehicle a row field is about.
+    pub fn of_field(f: Field) -> Component {
+        use Field as F;
+        match f {
+            F::Servo1
+            | F::Servo2
+            | F::Servo3
+            | F::Servo4
+            | F::Servo5
+            | F::Servo6
+            | F::Servo7
+            | F::Servo8
+            | F::MotorMax
+            | F::MotorSpread
+            | F::Throttle => Component::Motors,
+            F::Roll
+            | F::Pitch
+            | F::Yaw
+            | F::RollSpeed
+            | F::PitchSpeed
+            | F::YawSpeed
+            | F::NavRoll
+            | F::NavPitch
+            | F::RollError
+            | F::PitchError
+            | F::Ahrs2Roll
+            | F::Ahrs2Pitch
+            | F::Heading => Component::Attitude,
+            F::AltMsl
+            | F::RelativeAlt
+            | F::Vz
+            | F::Climb
+            | F::AltError
+            | F::Ahrs2Alt
+            | F::PressAbs
+            | F::PressAbs2
+            | F::BaroTemp
+            | F::EkfPosVertVariance
+            | F::EkfTerrainVariance
+            | F::BaroPresent
+            | F::BaroEnabled
+            | F::BaroHealthy
+            | F::BaroStatus => Component::Altitude,
+            F::BatteryVoltage
+            | F::BatteryCurrent
+            | F::BatteryRemaining
+            | F::VoltsPerCell
+            | F::CellSag => Component::Battery,
+            F::VibrationX
+            | F::VibrationY
+            | F::VibrationZ
+            | F::Clipping0
+            | F::Clipping1
+            | F::Clipping2
+            | F::ClipRate => Component::Vibration,
+            F::Accel0X
+            | F::Accel0Y
+            | F::Accel0Z
+            | F::Gyro0X
+            | F::Gyro0Y
+            | F::Gyro0Z
+            | F::Accel1X
+            | F::Accel1Y
+            | F::Accel1Z
+            | F::Gyro1X
+            | F::Gyro1Y
+            | F::Gyro1Z
+            | F::Accel2X
+            | F::Accel2Y
+            | F::Accel2Z
+            | F::Gyro2X
+            | F::Gyro2Y
+            | F::Gyro2Z
+            | F::AccelDisagreement
+            | F::GyroDisagreement
+            | F::GyroPresent
+            | F::GyroEnabled
+            | F::GyroHealthy
+            | F::AccelPresent
+            | F::AccelEnabled
+            | F::AccelHealthy
+            | F::GyroStatus
+            | F::AccelStatus => Component::Imu,
+            F::SatellitesVisible
+            | F::FixType
+            | F::GpsEph
+            | F::GpsLat
+            | F::GpsLon
+            | F::GpsHAcc
+            | F::GpsVAcc
+            | F::GpsOffset
+            | F::GpsPresent
+            | F::GpsEnabled
+            | F::GpsHealthy
+            | F::GpsStatus
+            | F::EkfPosHorizVariance
+            | F::EkfVelVariance => Component::Gps,
+            F::MagPresent | F::MagEnabled | F::MagHealthy | F::EkfCompassVariance => {
+                Component::Compass
+            }
+            F::Lat
+            | F::Lon
+            | F::Vx
+            | F::Vy
+            | F::Groundspeed
+            | F::Airspeed
+            | F::NavBearing
+            | F::TargetBearing
+            | F::WpDist
+            | F::XtrackError
+            | F::HomeDist
+            | F::HomeLat
+            | F::HomeLon
+            | F::HomeAlt
+            | F::MissionSeq
+            | F::MissionTotal
+            | F::MissionReached => Component::Navigation,
+            F::WindSpeed | F::WindDirection => Component::Wind,
+            F::Chan1Raw | F::Chan2Raw | F::Chan3Raw | F::Chan4Raw => Component::RcInput,
+            F::MessageRate => Component::Link,
+            F::EkfFlags | F::Landed | F::PreArmError => Component::Other,
+        }
+    }
+}
+
+/// One reason a row was anomalous, in words.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finding {
+    pub component: Component,
+    pub severity: Severity,
+    /// How far past its bound, relative to the bound: what ranks findings of different
+    /// units against each other.
+    pub excess: f64,
+    pub text: String,
+}
+
+/// The findings of one judged row: one per broken rule, and one for the ensemble's vote
+/// when it flagged the row.
+pub fn findings(j: &Judged) -> Vec<Finding> {
+    let d = &j.decision;
+    let mut out: Vec<Finding> = d.violations.iter().map(|v| finding_of(v, &j.row)).collect();
+    if d.ensemble_anomalous {
+        let models: Vec<&str> = d
+            .votes
+            .iter()
+            .filter(|v| v.anomalous)
+            .map(|v| v.model.as_str())
+            .collect();
+        out.push(Finding {
+            component: Component::Ensemble,
+            severity: Severity::Warning,
+            // Below any rule's: a rule names what went wrong, the ensemble only that
+            // something did.
+            excess: models.len() as f64 / d.votes.len().max(1) as f64 * 0.01,
+            text: format!(
+                "unusual flight data ({} of {} models: {})",
+                models.len(),
+                d.votes.len(),
+                models.join(", ")
+            ),
+        });
+    }
+    out
+}
+
+fn finding_of(v: &Violation, row: &Row) -> Finding {
+    let field = Field::from_name(&v.subject);
+    let component = field.map_or(Component::Link, Component::of_field);
+    let scale = v.bound.abs().max(scale_floor(field));
+    Finding {
+        component,
+        severity: v.severity,
+        excess: v.distance / scale,
+        text: field.map_or_else(|| plain_violation(v, None), |f| phrase(f, v, row)),
+    }
+}
+
+/// Below this a bound is too close to zero to measure excess against (a bound of 0 m
+/// altitude error would make every centimetre infinite).
+fn scale_floor(field: Option<Field>) -> f64 {
+    match field.map(|f| f.info().unit) {
+        Some("rad") => 0.1,
+        Some("%") => 5.0,
+        Some("us") => 50.0,
+        _ => 1.0,
+    }
+}
+
+/// A value as a person reads it: angles in degrees, everything with its unit.
+pub fn with_unit(value: f64, unit: &str) -> String {
+    match unit {
+        "rad" => format!("{:.0}°", value.to_degrees()),
+        "rad/s" => format!("{:.0}°/s", value.to_degrees()),
+        "deg" => format!("{value:.0}°"),
+        "degC" => format!("{value:.1} °C"),
+        "%" => format!("{value:.0} %"),
+        "V" => format!("{value:.2} V"),
+        "A" => format!("{value:.1} A"),
+        "us" => format!("{value:.0} µs"),
+        "s" => format!("{value:.1} s"),
+        "bool" | "enum" | "bits" | "count" | "index" => format!("{value:.0}"),
+        "ratio" => format!("{value:.2}"),
+        _ => format!("{} {unit}", compact(value)),
+    }
+}
+
+/// One decimal for ordinary magnitudes, none for large ones.
+fn compact(v: f64) -> String {
+    if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.1}")
+    }
+}
+
+/// "`subject` `value` above `bound`", in the subject's unit.
+fn plain_violation(v: &Violation, field: Option<Field>) -> String {
+    let unit = field.map_or("s", |f| f.info().unit);
+    let name = field
+        .map_or(v.subject.as_str(), |f| f.name())
+        .replace('_', " ");
+    let dir = if v.value < v.bound { "below" } else { "above" };
+    format!(
+        "{name} {} {dir} {}",
+        with_unit(v.value, unit),
+        with_unit(v.bound, unit)
+    )
+}
+
+/// The finding in plain words, with the row's related values where they explain it.
+fn phrase(f: Field, v: &Violation, row: &Row) -> String {
+    let deg = |x: f64| format!("{:.0}°", x.to_degrees());
+    match f {
+        Field::MotorMax | Field::MotorSpread | Field::Throttle => {
+            motor_phrase(row).unwrap_or_else(|| plain_violation(v, Some(f)))
+        }
+        Field::RollError | Field::Roll => match (row.get(Field::Roll), row.get(Field::NavRoll)) {
+            (Some(a), Some(t)) => format!("roll {} against {} commanded", deg(a), deg(t)),
+            _ => plain_violation(v, Some(f)),
+        },
+        Field::PitchError | Field::Pitch => {
+            match (row.get(Field::Pitch), row.get(Field::NavPitch)) {
+                (Some(a), Some(t)) => format!("pitch {} against {} commanded", deg(a), deg(t)),
+                _ => plain_violation(v, Some(f)),
+            }
+        }
+        Field::AltError => {
+            let e = v.value;
+            // NAV_CONTROLLER_OUTPUT's error is target minus estimate: positive is low.
+            let side = if e > 0.0 { "below" } else { "above" };
+            let mut s = format!("altitude {:.1} m {side} its target", e.abs());
+            s.push_str(&climb_clause(row));
+            s
+        }
+        Field::RelativeAlt | Field::AltMsl | Field::Climb | Field::Vz => {
+            let mut s = plain_violation(v, Some(f));
+            if f != Field::Climb && f != Field::Vz {
+                s.push_str(&climb_clause(row));
+            }
+            s
+        }
+        Field::VoltsPerCell | Field::CellSag | Field::BatteryVoltage => {
+            battery_phrase(row).unwrap_or_else(|| plain_violation(v, Some(f)))
+        }
+        Field::ClipRate => format!("accelerometers clipping {:.0} times a second", v.value),
+        Field::EkfVelVariance
+        | Field::EkfPosHorizVariance
+        | Field::EkfPosVertVariance
+        | Field::EkfCompassVariance
+        | Field::EkfTerrainVariance => {
+            let what = match f {
+                Field::EkfVelVariance => "velocity",
+                Field::EkfPosHorizVariance => "horizontal position",
+                Field::EkfPosVertVariance => "height",
+                Field::EkfCompassVariance => "compass",
+                _ => "terrain",
+            };
+            format!("EKF {what} test ratio {:.2} (rejected at 1)", v.value)
+        }
+        Field::GpsOffset => format!("GPS {:.1} m from the fused position", v.value),
+        Field::GpsEph => format!("GPS HDOP {:.1}", v.value),
+        Field::SatellitesVisible => format!("{:.0} GPS satellites", v.value),
+        Field::BaroHealthy => "barometer reported unhealthy".into(),
+        Field::GpsHealthy => "GPS reported unhealthy".into(),
+        Field::MagHealthy => "compass reported unhealthy".into(),
+        Field::GyroHealthy => "gyro reported unhealthy".into(),
+        Field::AccelHealthy => "accelerometer reported unhealthy".into(),
+        _ => plain_violation(v, Some(f)),
+    }
+}
+
+/// ", falling 2.3 m/s" or ", climbing 1.2 m/s" when the vehicle is moving vertically.
+fn climb_clause(row: &Row) -> String {
+    match row.get(Field::Climb) {
+        Some(c) if c <= -0.5 => format!(" and falling {:.1} m/s", -c),
+        Some(c) if c >= 0.5 => format!(" and climbing {c:.1} m/s"),
+        _ => String::new(),
+    }
+}
+
+/// "motor 3 at 100 %, lowest 52 %": the motor at the top of the spread, and the bottom.
+fn motor_phrase(row: &Row) -> Option<String> {
+    let max = row.get(Field::MotorMax)?;
+    let spread = row.get(Field::MotorSpread)?;
+    // The motor whose output is the maximum: outputs as the derived fields measure them.
+    let top = Field::SERVOS.iter().enumerate().find(|(_, f)| {
+        row.get(**f)
+            .is_some_and(|us| ((us - 1000.0) / 10.0 - max).abs() < 0.5)
+    });
+    let who = top.map_or_else(
+        || "a motor".to_string(),
+        |(i, _)| format!("motor {}", i + 1),
+    );
+    Some(format!(
+        "{who} at {max:.0} % output, lowest {:.0} %",
+        max - spread
+    ))
+}
+
+/// "battery 3.31 V/cell at 18.0 A, 0.40 V below this flight's level at that current".
+fn battery_phrase(row: &Row) -> Option<String> {
+    let per_cell = row.get(Field::VoltsPerCell)?;
+    let mut s = format!("battery {per_cell:.2} V/cell");
+    if let Some(i) = row.get(Field::BatteryCurrent) {
+        s.push_str(&format!(" at {i:.1} A"));
+    }
+    if let Some(sag) = row.get(Field::CellSag).filter(|s| *s >= 0.05) {
+        s.push_str(&format!(
+            ", {sag:.2} V below this flight's level at that current"
+        ));
+    }
+    Some(s)
+}
+
+/// An alert's reasons as they accumulate over its rows: the strongest finding of each
+/// part of the vehicle, and the autopilot's warnings meanwhile.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Summary {
+    strongest: BTreeMap<Component, Finding>,
+    texts: Vec<TextEvent>,
+}
+
+impl Summary {
+    pub fn add(&mut self, findings: &[Finding]) {
+        for f in findings {
+            match self.strongest.get_mut(&f.component) {
+                Some(kept) if rank(f) <= rank(kept) => {}
+                Some(kept) => *kept = f.clone(),
+                None => {
+                    self.strongest.insert(f.component, f.clone());
+                }
+            }
+        }
+    }
+
+    /// Keeps the autopilot's warnings (and worse) of a row in the alert's span.
+    pub fn add_texts(&mut self, events: &[TextEvent]) {
+        for e in events.iter().filter(|e| e.severity <= WARNING_OR_WORSE) {
+            if self.texts.len() < QUOTED_TEXTS && !self.texts.iter().any(|k| k.text == e.text) {
+                self.texts.push(e.clone());
+            }
+        }
+    }
+
+    /// The most serious severity among the findings.
+    pub fn severity(&self) -> Option<Severity> {
+        self.strongest.values().map(|f| f.severity).max()
+    }
+
+    /// The top reasons, most serious first, at most [`SUMMARY_REASONS`].
+    pub fn reasons(&self) -> Vec<String> {
+        let mut all: Vec<&Finding> = self.strongest.values().collect();
+        all.sort_by(|a, b| {
+            rank(b)
+                .partial_cmp(&rank(a))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        all.iter()
+            .take(SUMMARY_REASONS)
+            .map(|f| f.text.clone())
+            .collect()
+    }
+
+    /// The autopilot's texts quoted with the alert.
+    pub fn texts(&self) -> &[TextEvent] {
+        &self.texts
+    }
+}
+
+fn rank(f: &Finding) -> (Severity, f64) {
+    (f.severity, f.excess)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::judge::matrix::{Cell, Decision};
+
+    fn judged(row: Row, violations: Vec<Violation>) -> Judged {
+        Judged {
+            row,
+            decision: Decision {
+                cell: Cell::RuleBroken,
+                violations,
+                rules_checked: 1,
+                rules_not_checked: 0,
+                votes: Vec::new(),
+                ensemble_anomalous: false,
+                not_scored: None,
+            },
+        }
+    }
+
+    fn violation(subject: &str, value: f64, bound: f64, severity: Severity) -> Violation {
+        Violation {
+            rule: format!("r.{subject}"),
+            subject: subject.into(),
+            value,
+            bound,
+            distance: (value - bound).abs(),
+            severity,
+            text: String::new(),
+        }
+    }
+
+    #[test]
+    fn many_rules_on_one_motor_are_one_reason_naming_the_motor() {
+        let mut row = Row::empty(10.0);
+        for (f, us) in Field::SERVOS.iter().zip([2000.0, 1520.0, 1540.0, 1530.0]) {
+            row.set(*f, us);
+        }
+        row.set(Field::MotorMax, 100.0);
+        row.set(Field::MotorSpread, 48.0);
+        let j = judged(
+            row,
+            vec![
+                violation("motor_max", 100.0, 94.0, Severity::Critical),
+                violation("motor_spread", 48.0, 45.0, Severity::Warning),
+                violation("servo1", 2000.0, 1700.0, Severity::Warning),
+            ],
+        );
+        let mut s = Summary::default();
+        s.add(&findings(&j));
+        assert_eq!(s.reasons(), ["motor 1 at 100 % output, lowest 52 %"]);
+        assert_eq!(s.severity(), Some(Severity::Critical));
+    }
+
+    #[test]
+    fn reasons_are_ranked_by_severity_then_by_how_far_past_the_bound() {
+        let mut row = Row::empty(0.0);
+        row.set(Field::Roll, 0.9);
+        row.set(Field::NavRoll, 0.0);
+        row.set(Field::Climb, -2.3);
+        let j = judged(
+            row,
+            vec![
+                violation("vibration_z", 90.0, 60.0, Severity::Warning),
+                violation("alt_error", 4.1, 2.0, Severity::Warning),
+                violation("roll_error", 0.9, 0.35, Severity::Critical),
+            ],
+        );
+        let mut s = Summary::default();
+        s.add(&findings(&j));
+        assert_eq!(
+            s.reasons(),
+            [
+                "roll 52° against 0° commanded",
+                "altitude 4.1 m below its target and falling 2.3 m/s",
+                "vibration z 90.0 m/s/s above 60.0 m/s/s",
+            ]
+        );
+    }
+
+    #[test]
+    fn the_autopilots_warnings_are_quoted_once_each() {
+        let mut s = Summary::default();
+        let text = |sev, t: &str| TextEvent {
+            t: 1.0,
+            severity: sev,
+            text: t.into(),
+        };
+        s.add_texts(&[
+            text(6, "Mission: 3 WP"),
+            text(2, "Potential Thrust Loss (1)"),
+        ]);
+        s.add_texts(&[text(2, "Potential Thrust Loss (1)")]);
+        let quoted: Vec<&str> = s.texts().iter().map(|e| e.text.as_str()).collect();
+        assert_eq!(quoted, ["Potential Thrust Loss (1)"]);
+    }
+}

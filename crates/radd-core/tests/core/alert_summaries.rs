@@ -1,0 +1,123 @@
+//! What each fault fixture's first alert says: a sentence a pilot understands, naming the
+//! part of the vehicle and its value, and how serious it is. The flights are judged as a
+//! user would judge them — the defaults on the frames and the quads' faults the defaults
+//! see, the SITL quad's own rules and model on the faults only they see.
+
+use std::path::PathBuf;
+
+use radd_core::judge::engine::{EngineConfig, judge_file};
+use radd_core::judge::severity::Severity;
+use radd_core::judge::window::{self, Alert, Change, Window};
+
+use crate::common::{builtin_model, root};
+
+fn first_alert(file: &str, quad_rules: bool) -> Alert {
+    let cfg = if quad_rules {
+        EngineConfig {
+            rules: vec![
+                root().join("rules/copter.toml"),
+                root().join("rules/domain.toml"),
+            ],
+            model: Some(builtin_model()),
+            ..EngineConfig::default()
+        }
+    } else {
+        EngineConfig::default()
+    };
+    let path: PathBuf = root().join("fixtures").join(file);
+    let rows = judge_file(&path, &cfg, 1.0, |_| {}).expect("judged");
+    let mut w = Window::new(window::default_window());
+    rows.iter()
+        .find_map(|j| match w.push_judged(j) {
+            Some(Change::Raised(a)) => Some(a),
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("{file}: no alert"))
+}
+
+fn says(file: &str, quad_rules: bool, severity: Severity, summary: &[&str]) {
+    let a = first_alert(file, quad_rules);
+    assert_eq!(
+        (
+            a.severity,
+            a.summary.iter().map(String::as_str).collect::<Vec<_>>()
+        ),
+        (severity, summary.to_vec()),
+        "{file}"
+    );
+}
+
+#[test]
+fn a_motor_failure_names_the_attitude_lost_and_the_saturated_motor() {
+    says(
+        "sitl/motor_failure_crash_01.tlog",
+        false,
+        Severity::Critical,
+        &[
+            "roll 64° against 7° commanded",
+            "motor 1 at 95 % output, lowest 15 %",
+        ],
+    );
+    says(
+        "sitl-frames/f_hexa_motor_failure_01.tlog",
+        false,
+        Severity::Critical,
+        &[
+            "pitch -12° against 16° commanded",
+            "motor 1 at 95 % output, lowest 15 %",
+        ],
+    );
+}
+
+#[test]
+fn a_baro_failure_names_the_barometer() {
+    for file in [
+        "sitl/baro_failure_01.tlog",
+        "sitl-frames/f_hexa_baro_failure_01.tlog",
+    ] {
+        says(
+            file,
+            false,
+            Severity::Critical,
+            &["barometer reported unhealthy"],
+        );
+    }
+}
+
+#[test]
+fn a_sagging_battery_is_told_per_cell_against_its_current() {
+    says(
+        "sitl-frames/f_quad4s_battery_sag_01.tlog",
+        false,
+        Severity::Warning,
+        &["battery 3.55 V/cell at 26.6 A, 0.50 V below this flight's level at that current"],
+    );
+}
+
+#[test]
+fn a_degraded_actuator_names_the_roll_rate_and_the_servo() {
+    says(
+        "sitl/actuator_degraded_01.tlog",
+        true,
+        Severity::Warning,
+        &[
+            "gyro1 x -30°/s below -27°/s",
+            "rollspeed -30°/s below -27°/s",
+            "servo1 1896 µs above 1828 µs",
+        ],
+    );
+}
+
+#[test]
+fn strong_wind_names_the_shaking_and_the_ensemble() {
+    says(
+        "sitl/wind_strong_01.tlog",
+        true,
+        Severity::Warning,
+        &[
+            "vibration y 1.1 m/s/s above 0.6 m/s/s",
+            "accel1 y 4.0 m/s/s above 3.2 m/s/s",
+            "unusual flight data (5 of 5 models: k-means, DBSCAN, OPTICS, LOF, OCSVM)",
+        ],
+    );
+}
