@@ -49,6 +49,9 @@ pub struct Deriver {
 const PACK_MEMORY_S: f64 = 60.0;
 /// Seconds of flight before the fit is trusted.
 const PACK_WARMUP_S: f64 = 20.0;
+/// Volts per cell off the line at which a row counts half in the fit: a healthy pack's
+/// rows stay within a few hundredths of its line.
+const PACK_OUTLIER_V: f64 = 0.1;
 
 /// This flight's pack: volts per cell against current, fitted on the rows flown so far
 /// with exponential forgetting (a line whose slope is the internal resistance per cell).
@@ -78,10 +81,11 @@ impl PackFit {
         Some(self.mean_v - r * (i - self.mean_i))
     }
 
-    fn add(&mut self, i: f64, v: f64, dt: f64) {
+    /// Takes one row in, with `trust` (0–1) its weight against a row on the line.
+    fn add(&mut self, i: f64, v: f64, dt: f64, trust: f64) {
         let keep = (-dt / PACK_MEMORY_S).exp();
-        let w = self.weight * keep + 1.0;
-        let a = 1.0 / w;
+        let w = self.weight * keep + trust;
+        let a = trust / w;
         let (di, dv) = (i - self.mean_i, v - self.mean_v);
         self.mean_i += a * di;
         self.mean_v += a * dv;
@@ -146,10 +150,15 @@ impl Deriver {
             let flying = row.armed == Some(true) && row.get(Field::Landed) == Some(0.0);
             match (flying, row.get(Field::BatteryCurrent)) {
                 (true, Some(i)) if i >= 0.0 => {
-                    if let Some(expected) = self.pack.expected(i) {
-                        set(row, Field::CellSag, expected - per_cell);
+                    let sag = self.pack.expected(i).map(|e| e - per_cell);
+                    if let Some(sag) = sag {
+                        set(row, Field::CellSag, sag);
                     }
-                    self.pack.add(i, per_cell, self.period(row.t));
+                    // A row far off the line (a sagging cell) weighs little in the fit:
+                    // the fit is what the pack should give, not what it gives while
+                    // failing.
+                    let trust = sag.map_or(1.0, |s| 1.0 / (1.0 + (s / PACK_OUTLIER_V).powi(2)));
+                    self.pack.add(i, per_cell, self.period(row.t), trust);
                 }
                 (false, _) => self.new_flight(),
                 _ => {}
