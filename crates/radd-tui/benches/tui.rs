@@ -136,6 +136,7 @@ fn options() -> Options {
         no_color: false,
         history: usize::MAX,
         link: None,
+        bell: false,
     }
 }
 

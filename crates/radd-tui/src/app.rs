@@ -12,9 +12,10 @@ use crate::keymap::{self, Action};
 use crate::layout::{self, Screen};
 
 use radd_core::judge::matrix::{Cell, Judged};
-use radd_core::judge::window::{Alert, MAX_WINDOW, WindowConfig, alerts_over};
+use radd_core::judge::window::{Alert, Change, MAX_WINDOW, Window, WindowConfig, alerts_over};
 use radd_core::source::live::{LinkHandle, LinkStatus};
 use radd_core::telemetry::Phase;
+use radd_core::telemetry::watchdog::Silence;
 
 use super::theme::{self, Theme};
 use crate::feed::{Feed, Link};
@@ -29,8 +30,26 @@ pub enum Mode {
 
 /// Default number of rows a live view keeps.
 pub const DEFAULT_HISTORY: usize = 20_000;
-/// Threshold step of `[`/`]`.
-pub const THRESHOLD_STEP: f64 = 0.05;
+/// Slider steps from 0 to 1: the threshold at step `k` is `k / THRESHOLD_STEPS`.
+pub const THRESHOLD_STEPS: u32 = 20;
+
+/// The threshold at slider step `k`, the same number `--threshold` parses from its
+/// two-decimal text: a quotient of two integers is rounded once, where `k * 0.05`
+/// carries 0.05's own rounding error (12 × 0.05 = 0.6000000000000001, which misses a
+/// window share of exactly 0.6).
+pub fn threshold_at_step(k: u32) -> f64 {
+    f64::from(k.min(THRESHOLD_STEPS)) / f64::from(THRESHOLD_STEPS)
+}
+
+/// The slider step nearest to `threshold`.
+pub fn step_of_threshold(threshold: f64) -> u32 {
+    let k = (threshold * f64::from(THRESHOLD_STEPS)).round();
+    if k.is_finite() && k > 0.0 {
+        (k as u32).min(THRESHOLD_STEPS)
+    } else {
+        0
+    }
+}
 
 #[derive(Debug, Clone)]
 pub struct Options {
@@ -46,6 +65,111 @@ pub struct Options {
     /// The live link under the stream: its wait before the next reconnection attempt is
     /// shown in the header, and `r` asks it to reconnect now. `None` for files.
     pub link: Option<LinkHandle>,
+    /// Ring the terminal's bell when a row that arrives raises a new alert (live).
+    pub bell: bool,
+}
+
+/// What covers the screen, if anything. Keys go to it until it is closed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Overlay {
+    Help,
+    /// Everything about the selected row, full screen.
+    Describe,
+    /// The input's problems: damage, link errors, reboots, gaps.
+    Problems,
+}
+
+/// Which rows the table shows.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Filter {
+    Anomalous,
+    Phase(Phase),
+    /// Rows breaking a rule whose id contains this (lower case).
+    Rule(String),
+    /// Rows a model whose name contains this (lower case) voted anomalous.
+    Model(String),
+}
+
+impl Filter {
+    pub fn matches(&self, j: &Judged) -> bool {
+        match self {
+            Filter::Anomalous => j.decision.cell.anomalous(),
+            Filter::Phase(p) => j.row.phase == *p,
+            Filter::Rule(id) => j
+                .decision
+                .violations
+                .iter()
+                .any(|v| v.rule.to_lowercase().contains(id.as_str())),
+            Filter::Model(name) => j
+                .decision
+                .votes
+                .iter()
+                .any(|v| v.anomalous && v.model.to_lowercase().contains(name.as_str())),
+        }
+    }
+
+    /// How the header names it.
+    pub fn describe(&self) -> String {
+        match self {
+            Filter::Anomalous => "anomalous".into(),
+            Filter::Phase(p) => format!("phase {}", p.name()),
+            Filter::Rule(id) => format!("rule {}", radd_core::text::sanitize(id)),
+            Filter::Model(m) => format!("model {}", radd_core::text::sanitize(m)),
+        }
+    }
+}
+
+/// What kind of trouble a [`Problem`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProblemKind {
+    /// Damaged or unusable input.
+    Input,
+    /// The link dropped or gave up; data lost in a log.
+    Link,
+    /// The vehicle fell silent.
+    Silence,
+    /// The vehicle's clock: a reboot, a jump, a frozen clock.
+    Clock,
+}
+
+impl ProblemKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ProblemKind::Input => "input",
+            ProblemKind::Link => "link",
+            ProblemKind::Silence => "silence",
+            ProblemKind::Clock => "clock",
+        }
+    }
+}
+
+/// One line of the problems view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub kind: ProblemKind,
+    /// Vehicle time of the newest row when it was reported (`None` before any row).
+    pub after_t: Option<f64>,
+    pub text: String,
+}
+
+/// Problems the problems view keeps (the header counts all of them).
+pub const PROBLEMS_KEPT: usize = 1_000;
+
+/// What the `:` and `/` prompts are typing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Prompt {
+    Search,
+    /// `:1:37` goes to a time; `:anomalous`, `:phase P`, `:rule R`, `:model M` filter.
+    Command,
+}
+
+impl Prompt {
+    pub fn symbol(self) -> char {
+        match self {
+            Prompt::Search => '/',
+            Prompt::Command => ':',
+        }
+    }
 }
 
 /// What the window needs of a row, kept apart from the row so that recomputing every
@@ -86,8 +210,8 @@ pub enum LinkState {
     Ended(String),
 }
 
-// Four independent switches of the screen (following, alerts stale, help shown, quit):
-// not a state machine in disguise.
+// Independent switches of the screen (following, alerts stale, quit, the bell): not a
+// state machine in disguise.
 #[allow(clippy::struct_excessive_bools)]
 pub struct App {
     pub mode: Mode,
@@ -120,9 +244,26 @@ pub struct App {
     gaps: u64,
     connects: u64,
     query: Option<String>,
-    input: Option<String>,
+    input: Option<(Prompt, String)>,
     status: Option<String>,
-    help: bool,
+    overlay: Option<Overlay>,
+    /// First line the overlay shows.
+    overlay_scroll: usize,
+    /// First line the details pane shows; back to the top when the selection moves.
+    details_scroll: usize,
+    filter: Option<Filter>,
+    /// Row numbers the filter lets through, in order (empty without a filter).
+    visible: VecDeque<u64>,
+    problem_log: VecDeque<Problem>,
+    /// The silence alerts (raised at once, not by the window): the slider does not move
+    /// them, so they are kept apart from the window's and added to its count.
+    silence: Window,
+    silence_alerts: Vec<Alert>,
+    bell: bool,
+    bell_pending: bool,
+    /// Vehicle time of the newest row when the alerts were last worked out: an alert
+    /// raised after it was raised by a row that arrived since, not by the slider.
+    alerts_known_to: f64,
     themes: Vec<Theme>,
     theme_idx: usize,
     quit: bool,
@@ -176,7 +317,17 @@ impl App {
             query: None,
             input: None,
             status: None,
-            help: false,
+            overlay: None,
+            overlay_scroll: 0,
+            details_scroll: 0,
+            filter: None,
+            visible: VecDeque::new(),
+            problem_log: VecDeque::new(),
+            silence: Window::new(opts.window),
+            silence_alerts: Vec::new(),
+            bell: opts.bell && opts.mode == Mode::Live,
+            bell_pending: false,
+            alerts_known_to: f64::NEG_INFINITY,
             themes,
             theme_idx: 0,
             quit: false,
@@ -196,21 +347,65 @@ impl App {
                 self.connects += 1;
                 self.link = LinkState::Connected(radd_core::text::sanitize(&peer));
             }
-            Feed::Link(Link::Gap(reason)) => {
-                self.gaps += 1;
-                let reason = radd_core::text::sanitize(&reason);
-                self.link = match self.mode {
-                    Mode::Live => LinkState::Reconnecting(reason),
-                    Mode::Review => LinkState::Gap(reason),
-                };
-            }
-            Feed::Link(Link::Problem(p)) => {
-                self.problems += 1;
-                self.last_problem = Some(radd_core::text::sanitize(&p));
-            }
+            Feed::Link(Link::Gap(reason)) => self.gap(&reason, ProblemKind::Link),
+            Feed::Link(Link::Problem(p)) => self.problem(ProblemKind::Input, &p),
+            Feed::Link(Link::Clock(p)) => self.problem(ProblemKind::Clock, &p),
+            Feed::Link(Link::Lost(p)) => self.problem(ProblemKind::Link, &p),
+            Feed::Silence(s, phase) => self.push_silence(&s, phase),
             Feed::End(how) => self.link = LinkState::Ended(radd_core::text::sanitize(&how)),
             Feed::Vehicle(v) => self.vehicle = Some(*v),
         }
+    }
+
+    fn gap(&mut self, reason: &str, kind: ProblemKind) {
+        self.gaps += 1;
+        let reason = radd_core::text::sanitize(reason);
+        self.log_problem(kind, reason.clone());
+        self.link = match self.mode {
+            Mode::Live => LinkState::Reconnecting(reason),
+            Mode::Review => LinkState::Gap(reason),
+        };
+    }
+
+    fn problem(&mut self, kind: ProblemKind, text: &str) {
+        self.problems += 1;
+        let text = radd_core::text::sanitize(text);
+        self.last_problem = Some(text.clone());
+        self.log_problem(kind, text);
+    }
+
+    fn log_problem(&mut self, kind: ProblemKind, text: String) {
+        if self.problem_log.len() >= PROBLEMS_KEPT {
+            self.problem_log.pop_front();
+        }
+        self.problem_log.push_back(Problem {
+            kind,
+            after_t: self.rows.back().map(|j| j.row.t),
+            text,
+        });
+    }
+
+    /// A silence began or ended: the alert `radd check` raises for it, worked out by the
+    /// same window code, and the gap it leaves.
+    fn push_silence(&mut self, s: &Silence, phase: Phase) {
+        if s.began {
+            self.gap(&s.describe(), ProblemKind::Silence);
+        }
+        match self.silence.silence(s, phase) {
+            Some(Change::Raised(a)) => self.silence_alerts.push(a),
+            Some(Change::Cleared(done)) => {
+                match self
+                    .silence_alerts
+                    .iter_mut()
+                    .rfind(|a| a.end.is_none() && a.kind == done.kind)
+                {
+                    Some(open) => *open = done,
+                    None => self.silence_alerts.push(done),
+                }
+            }
+            None => {}
+        }
+        self.alerts_dirty = true;
     }
 
     pub fn push_row(&mut self, j: Judged) {
@@ -219,6 +414,9 @@ impl App {
                 self.anomalous -= usize::from(old.cell.anomalous());
             }
             self.rows.pop_front();
+            if self.visible.front() == Some(&self.dropped) {
+                self.visible.pop_front();
+            }
             self.dropped += 1;
         }
         let reasons: Box<[u32]> = if j.decision.cell.anomalous() {
@@ -238,6 +436,9 @@ impl App {
         };
         self.anomalous += usize::from(flag.cell.anomalous());
         self.flags.push_back(flag);
+        if self.filter.as_ref().is_some_and(|f| f.matches(&j)) {
+            self.visible.push_back(self.end());
+        }
         self.rows.push_back(j);
         if matches!(self.link, LinkState::Waiting | LinkState::Gap(_)) {
             self.link = LinkState::Connected(self.source.clone());
@@ -247,6 +448,7 @@ impl App {
         }
         if self.follow && self.frozen_end.is_none() {
             self.selected = self.end() - 1;
+            self.details_scroll = 0;
         }
         self.clamp();
         self.alerts_dirty = true;
@@ -287,7 +489,7 @@ impl App {
             .flat_map(|f| f.reasons.iter().map(|&i| names[i as usize]))
             .collect();
         let mut offset = 0;
-        let alerts = alerts_over(
+        let mut alerts = alerts_over(
             self.window,
             self.flags.iter().map(|f| {
                 let r = &flat[offset..offset + f.reasons.len()];
@@ -295,6 +497,20 @@ impl App {
                 (f.t, f.phase, f.cell.anomalous(), r)
             }),
         );
+        // The silence alerts of rows still kept, in onset order with the window's.
+        let first_t = self.flags.front().map_or(f64::NEG_INFINITY, |f| f.t);
+        self.silence_alerts
+            .retain(|a| a.end.is_none_or(|end| end >= first_t));
+        alerts.extend(self.silence_alerts.iter().cloned());
+        alerts.sort_by(|a, b| a.onset.total_cmp(&b.onset));
+        let newest_t = self.flags.back().map_or(f64::NEG_INFINITY, |f| f.t);
+        if self.bell && alerts.iter().any(|a| a.start > self.alerts_known_to) {
+            self.bell_pending = true;
+        }
+        // A silence is declared after the last row heard; it rings once, not again on
+        // every frame until a row comes.
+        let newest_start = alerts.iter().map(|a| a.start).fold(newest_t, f64::max);
+        self.alerts_known_to = self.alerts_known_to.max(newest_start);
         let flags = &self.flags;
         let at = |t: f64| self.dropped + flags.partition_point(|f| f.t < t) as u64;
         let spans = alerts
@@ -432,11 +648,48 @@ impl App {
     }
 
     pub fn help_shown(&self) -> bool {
-        self.help
+        self.overlay == Some(Overlay::Help)
     }
 
-    pub fn input(&self) -> Option<&str> {
-        self.input.as_deref()
+    pub fn overlay(&self) -> Option<Overlay> {
+        self.overlay
+    }
+
+    /// First line the overlay shows (as [`App::fit_scrolls`] last left it).
+    pub fn overlay_scroll(&self) -> usize {
+        self.overlay_scroll
+    }
+
+    /// First line the details pane shows.
+    pub fn details_scroll(&self) -> usize {
+        self.details_scroll
+    }
+
+    /// Keeps both scroll offsets within their text: `details` and `overlay` are how many
+    /// lines each has and how many fit (the drawing works them out for this frame).
+    pub fn fit_scrolls(&mut self, details: (usize, usize), overlay: (usize, usize)) {
+        let last = |(lines, room): (usize, usize)| lines.saturating_sub(room.max(1));
+        self.details_scroll = self.details_scroll.min(last(details));
+        self.overlay_scroll = self.overlay_scroll.min(last(overlay));
+    }
+
+    pub fn filter(&self) -> Option<&Filter> {
+        self.filter.as_ref()
+    }
+
+    /// The input's problems, oldest first (the last [`PROBLEMS_KEPT`]).
+    pub fn problem_log(&self) -> &VecDeque<Problem> {
+        &self.problem_log
+    }
+
+    /// Whether the bell is due (a new alert raised live); asking clears it.
+    pub fn take_bell(&mut self) -> bool {
+        std::mem::take(&mut self.bell_pending)
+    }
+
+    /// The prompt being typed and what is typed so far.
+    pub fn input(&self) -> Option<(Prompt, &str)> {
+        self.input.as_ref().map(|(p, s)| (*p, s.as_str()))
     }
 
     pub fn status(&self) -> Option<&str> {
@@ -488,38 +741,98 @@ impl App {
 
     // ---- moving ----
 
-    fn clamp(&mut self) {
+    /// Rows the view shows: all kept rows up to [`App::view_end`], or those the filter
+    /// lets through.
+    pub fn view_len(&self) -> usize {
         let end = self.view_end();
-        if end <= self.dropped {
-            self.selected = self.dropped;
-            return;
+        match self.filter {
+            Some(_) => self.visible.partition_point(|&s| s < end),
+            None => (end - self.dropped) as usize,
         }
-        self.selected = self.selected.clamp(self.dropped, end - 1);
     }
 
-    /// Selects row number `seq` (clamped to what is shown).
+    /// The row number at position `pos` of the view.
+    pub fn seq_at(&self, pos: usize) -> Option<u64> {
+        if pos >= self.view_len() {
+            return None;
+        }
+        match self.filter {
+            Some(_) => self.visible.get(pos).copied(),
+            None => Some(self.dropped + pos as u64),
+        }
+    }
+
+    /// Position in the view of the first row at or after row number `seq`.
+    pub fn pos_of(&self, seq: u64) -> usize {
+        let pos = match self.filter {
+            Some(_) => self.visible.partition_point(|&s| s < seq),
+            None => usize::try_from(seq.saturating_sub(self.dropped)).unwrap_or(usize::MAX),
+        };
+        pos.min(self.view_len())
+    }
+
+    /// The row numbers the table shows, from its first row down, at most `n`.
+    pub fn table_rows(&self, n: usize) -> Vec<u64> {
+        let from = self.pos_of(self.top);
+        (from..from.saturating_add(n))
+            .map_while(|p| self.seq_at(p))
+            .collect()
+    }
+
+    /// Puts the selection on a row the view shows: the first at or after it, else the
+    /// last. A filter that lets nothing through leaves it where it is.
+    fn clamp(&mut self) {
+        let len = self.view_len();
+        if len == 0 {
+            if self.filter.is_none() {
+                self.selected = self.dropped;
+            }
+            return;
+        }
+        let pos = self.pos_of(self.selected).min(len - 1);
+        if let Some(s) = self.seq_at(pos) {
+            self.selected = s;
+        }
+    }
+
+    /// Selects row number `seq` (or the nearest row the view shows).
     pub fn select(&mut self, seq: u64) {
+        let before = self.selected;
         self.selected = seq;
         self.clamp();
+        if self.selected != before {
+            self.details_scroll = 0;
+        }
         if self.mode == Mode::Live && self.frozen_end.is_none() {
             self.follow = self.selected + 1 >= self.end();
         }
     }
 
     fn move_by(&mut self, delta: i64) {
+        let len = self.view_len();
+        if len == 0 {
+            return;
+        }
+        let pos = self.pos_of(self.selected);
         let target = if delta < 0 {
-            self.selected.saturating_sub(delta.unsigned_abs())
+            pos.saturating_sub(delta.unsigned_abs() as usize)
         } else {
-            self.selected.saturating_add(delta as u64)
-        };
-        self.select(target);
+            pos.saturating_add(delta as usize)
+        }
+        .min(len - 1);
+        if let Some(s) = self.seq_at(target) {
+            self.select(s);
+        }
     }
 
     fn next_where(&self, forward: bool, pred: impl Fn(u64) -> bool) -> Option<u64> {
+        let pos = self.pos_of(self.selected);
+        let len = self.view_len();
+        let at = |p: usize| self.seq_at(p).filter(|&s| pred(s));
         if forward {
-            (self.selected + 1..self.view_end()).find(|&s| pred(s))
+            (pos + 1..len).find_map(at)
         } else {
-            (self.dropped..self.selected).rev().find(|&s| pred(s))
+            (0..pos.min(len)).rev().find_map(at)
         }
     }
 
@@ -547,6 +860,24 @@ impl App {
         }
     }
 
+    /// The autopilot's messages of severity warning or worse (MAV_SEVERITY 0–4), as lnav's
+    /// `w`/`W` go to the next warning.
+    fn next_warning(&mut self, forward: bool) {
+        let warns = |s: u64| {
+            self.row(s)
+                .is_some_and(|j| j.row.events.iter().any(|e| e.severity <= WARNING))
+        };
+        match self.next_where(forward, warns) {
+            Some(s) => self.select(s),
+            None => {
+                self.status = Some(format!(
+                    "no autopilot warning {} this row",
+                    if forward { "after" } else { "before" }
+                ));
+            }
+        }
+    }
+
     fn next_alert(&mut self, forward: bool) {
         self.refresh();
         let sel = self.selected;
@@ -567,6 +898,82 @@ impl App {
                     )
                 });
             }
+        }
+    }
+
+    /// Goes to the first row at or after vehicle time `t` (the last row if none is).
+    fn go_to_time(&mut self, t: f64) {
+        let pos = self.flags.partition_point(|f| f.t < t);
+        self.select(self.dropped + pos as u64);
+    }
+
+    // ---- filters ----
+
+    /// Shows only the rows `filter` lets through (`None`: every row). A filter that lets
+    /// nothing through is not applied, and the status line says so.
+    pub fn set_filter(&mut self, filter: Option<Filter>) {
+        let Some(f) = filter else {
+            if self.filter.take().is_some() {
+                self.visible.clear();
+                self.status = Some("filter cleared: every row".into());
+            }
+            return;
+        };
+        let visible: VecDeque<u64> = self
+            .rows
+            .iter()
+            .zip(self.dropped..)
+            .filter(|(j, _)| f.matches(j))
+            .map(|(_, s)| s)
+            .collect();
+        if visible.is_empty() && self.mode == Mode::Review {
+            self.status = Some(format!("no row matches {}", f.describe()));
+            return;
+        }
+        self.visible = visible;
+        self.filter = Some(f);
+        self.clamp();
+        self.details_scroll = 0;
+    }
+
+    fn toggle_filter(&mut self, f: Filter) {
+        if self.filter.as_ref() == Some(&f) {
+            self.set_filter(None);
+        } else {
+            self.set_filter(Some(f));
+        }
+    }
+
+    /// What `:` typed: a time (`1:37`, `1:37.5`, `97`, `1:02:03`) or a filter.
+    fn command(&mut self, text: &str) {
+        let text = text.trim();
+        let (word, arg) = match text.split_once(char::is_whitespace) {
+            Some((w, a)) => (w, a.trim()),
+            None => (text, ""),
+        };
+        let needle = arg.to_lowercase();
+        match word.to_lowercase().as_str() {
+            "" => {}
+            "anomalous" | "anomalies" | "a" => self.set_filter(Some(Filter::Anomalous)),
+            "all" | "clear" | "nofilter" => self.set_filter(None),
+            "phase" | "p" => match phase_named(&needle) {
+                Some(p) => self.set_filter(Some(Filter::Phase(p))),
+                None => {
+                    self.status = Some(format!(
+                        "no phase {arg}: INIT, TKOF, MISN, RTL, LAND or MANL"
+                    ));
+                }
+            },
+            "rule" | "r" if !needle.is_empty() => self.set_filter(Some(Filter::Rule(needle))),
+            "model" | "m" if !needle.is_empty() => self.set_filter(Some(Filter::Model(needle))),
+            _ => match parse_time(text) {
+                Some(t) => self.go_to_time(t),
+                None => {
+                    self.status = Some(format!(
+                        "not a time or a filter: {text} (try :1:37, :anomalous, :phase MISN, :rule ID, :model NAME)"
+                    ));
+                }
+            },
         }
     }
 
@@ -606,7 +1013,7 @@ impl App {
     // ---- the window ----
 
     pub fn set_window(&mut self, length: usize, threshold: f64) {
-        let threshold = threshold.clamp(THRESHOLD_STEP, 1.0);
+        let threshold = threshold.clamp(threshold_at_step(1), 1.0);
         let hysteresis = if self.hysteresis < threshold {
             self.hysteresis
         } else {
@@ -625,9 +1032,11 @@ impl App {
     }
 
     fn step_threshold(&mut self, steps: i32) {
-        // Stay on the 0.05 grid however the starting value was given.
-        let k = (self.window.threshold / THRESHOLD_STEP).round() as i32 + steps;
-        self.set_window(self.window.length, f64::from(k) * THRESHOLD_STEP);
+        // Stay on the grid however the starting value was given; the lowest step is the
+        // first above 0, which a threshold must be.
+        let k = step_of_threshold(self.window.threshold).saturating_add_signed(steps);
+        let k = k.clamp(1, THRESHOLD_STEPS);
+        self.set_window(self.window.length, threshold_at_step(k));
     }
 
     // ---- keys ----
@@ -643,15 +1052,22 @@ impl App {
             self.quit = true;
             return;
         }
-        if let Some(input) = self.input.as_mut() {
+        if let Some((_, input)) = self.input.as_mut() {
             match k.code {
                 KeyCode::Esc => self.input = None,
                 KeyCode::Enter => {
-                    let q = self.input.take().unwrap_or_default();
-                    if !q.is_empty() {
-                        self.query = Some(q);
+                    let Some((prompt, typed)) = self.input.take() else {
+                        return;
+                    };
+                    match prompt {
+                        Prompt::Search => {
+                            if !typed.is_empty() {
+                                self.query = Some(typed);
+                            }
+                            self.search(true);
+                        }
+                        Prompt::Command => self.command(&typed),
                     }
-                    self.search(true);
                 }
                 KeyCode::Backspace => {
                     input.pop();
@@ -661,22 +1077,46 @@ impl App {
             }
             return;
         }
-        if self.help {
-            match k.code {
-                KeyCode::Esc | KeyCode::Char('?') => {
-                    self.help = false;
-                    return;
-                }
-                KeyCode::Char('q') => {
-                    self.quit = true;
-                    return;
-                }
-                _ => self.help = false,
-            }
+        if let Some(overlay) = self.overlay {
+            self.overlay_key(overlay, k.code);
+            return;
         }
         if let Some(action) = keymap::action(k.code, ctrl) {
             self.act(action);
         }
+    }
+
+    /// Keys while an overlay covers the screen: they scroll it or close it; `q` closes
+    /// it rather than quitting, as in less, k9s and lnav.
+    fn overlay_key(&mut self, overlay: Overlay, code: KeyCode) {
+        let page = self.screen.area.height.saturating_sub(4).max(1) as usize;
+        let closes = match code {
+            KeyCode::Esc | KeyCode::Char('q') => true,
+            KeyCode::Char('?') => overlay == Overlay::Help,
+            KeyCode::Enter => overlay == Overlay::Describe,
+            KeyCode::Char('P') => overlay == Overlay::Problems,
+            _ => false,
+        };
+        if closes {
+            self.overlay = None;
+            return;
+        }
+        let s = &mut self.overlay_scroll;
+        match code {
+            KeyCode::Char('j') | KeyCode::Down => *s = s.saturating_add(1),
+            KeyCode::Char('k') | KeyCode::Up => *s = s.saturating_sub(1),
+            KeyCode::Char(' ' | 'd') | KeyCode::PageDown => *s = s.saturating_add(page),
+            KeyCode::Char('u') | KeyCode::PageUp => *s = s.saturating_sub(page),
+            KeyCode::Char('g') | KeyCode::Home => *s = 0,
+            // Brought back within the text by the next frame's `fit_scrolls`.
+            KeyCode::Char('G') | KeyCode::End => *s = usize::MAX,
+            _ => {}
+        }
+    }
+
+    fn open(&mut self, overlay: Overlay) {
+        self.overlay = Some(overlay);
+        self.overlay_scroll = 0;
     }
 
     /// Does what a key of the [key map](crate::keymap) stands for.
@@ -684,26 +1124,54 @@ impl App {
         let page = self.page.max(1) as i64;
         match action {
             Action::Quit => self.quit = true,
+            Action::Back => {
+                if self.filter.is_some() {
+                    self.set_filter(None);
+                } else {
+                    self.quit = true;
+                }
+            }
             Action::HalfPageDown => self.move_by(page / 2),
             Action::HalfPageUp => self.move_by(-page / 2),
             Action::PageDown => self.move_by(page),
             Action::PageUp => self.move_by(-page),
             Action::Down => self.move_by(1),
             Action::Up => self.move_by(-1),
-            Action::First => self.select(self.dropped),
+            Action::First => self.select(0),
             Action::Last => {
-                self.select(u64::MAX);
-                if self.mode == Mode::Live && self.frozen_end.is_none() {
-                    self.follow = true;
+                if self.frozen_end.is_some() {
+                    // The last row is the newest one: a frozen view ends its freeze to
+                    // show it, as `f` does.
+                    self.toggle_freeze();
+                } else {
+                    self.select(u64::MAX);
+                    if self.mode == Mode::Live {
+                        self.follow = true;
+                    }
                 }
             }
             Action::NextAnomaly => self.next_anomaly(true),
             Action::PreviousAnomaly => self.next_anomaly(false),
             Action::NextAlert => self.next_alert(true),
             Action::PreviousAlert => self.next_alert(false),
-            Action::Search => self.input = Some(String::new()),
+            Action::NextWarning => self.next_warning(true),
+            Action::PreviousWarning => self.next_warning(false),
+            Action::Search => self.input = Some((Prompt::Search, String::new())),
+            Action::Command => self.input = Some((Prompt::Command, String::new())),
             Action::NextMatch => self.search(true),
             Action::PreviousMatch => self.search(false),
+            Action::OnlyAnomalous => self.toggle_filter(Filter::Anomalous),
+            Action::OnlyPhase => {
+                if let Some(p) = self.selected_row().map(|j| j.row.phase) {
+                    self.toggle_filter(Filter::Phase(p));
+                }
+            }
+            Action::ClearFilter => {
+                if self.filter.is_none() {
+                    self.status = Some("no filter: every row is shown".into());
+                }
+                self.set_filter(None);
+            }
             Action::RaiseThreshold => self.step_threshold(1),
             Action::LowerThreshold => self.step_threshold(-1),
             Action::LongerWindow => {
@@ -713,10 +1181,20 @@ impl App {
                 self.window.length.saturating_sub(1).max(1),
                 self.window.threshold,
             ),
+            Action::DetailsDown => self.details_scroll = self.details_scroll.saturating_add(1),
+            Action::DetailsUp => self.details_scroll = self.details_scroll.saturating_sub(1),
+            Action::Describe => {
+                if self.selected_row().is_some() {
+                    self.open(Overlay::Describe);
+                } else {
+                    self.status = Some("no row to describe yet".into());
+                }
+            }
+            Action::Problems => self.open(Overlay::Problems),
             Action::Freeze => self.toggle_freeze(),
             Action::Reconnect => self.reconnect_now(),
             Action::NextTheme => self.cycle_theme(),
-            Action::Help => self.help = true,
+            Action::Help => self.open(Overlay::Help),
         }
     }
 
@@ -748,19 +1226,33 @@ impl App {
     }
 
     pub fn mouse(&mut self, m: MouseEvent) {
+        let (x, y) = (m.column, m.row);
+        let over_details = self.screen.details.contains((x, y).into());
         match m.kind {
+            _ if self.overlay.is_some() => match m.kind {
+                MouseEventKind::ScrollDown => self.overlay_key(Overlay::Help, KeyCode::Down),
+                MouseEventKind::ScrollUp => self.overlay_key(Overlay::Help, KeyCode::Up),
+                _ => {}
+            },
+            MouseEventKind::ScrollDown if over_details => self.act(Action::DetailsDown),
+            MouseEventKind::ScrollUp if over_details => self.act(Action::DetailsUp),
             MouseEventKind::ScrollDown => self.move_by(3),
             MouseEventKind::ScrollUp => self.move_by(-3),
             MouseEventKind::Down(MouseButton::Left) => {
-                let (x, y) = (m.column, m.row);
                 let body = self.screen.table_body;
                 let tl = self.screen.timeline;
                 if body.contains((x, y).into()) {
-                    self.select(self.top + u64::from(y - body.y));
+                    let pos = self.pos_of(self.top) + usize::from(y - body.y);
+                    if let Some(s) = self.seq_at(pos) {
+                        self.select(s);
+                    }
                 } else if tl.contains((x, y).into()) && tl.width > 0 {
                     let span = self.view_end().saturating_sub(self.dropped);
-                    let frac = f64::from(x - tl.x) / f64::from(tl.width);
-                    self.select(self.dropped + (frac * span as f64) as u64);
+                    // Rounded up: the first row drawn in the clicked column, so the
+                    // cursor lands where the click was.
+                    let seq =
+                        self.dropped + (u64::from(x - tl.x) * span).div_ceil(u64::from(tl.width));
+                    self.select(seq);
                 }
             }
             _ => {}
@@ -771,22 +1263,59 @@ impl App {
     /// little as possible.
     fn scroll_to_selection(&mut self, height: usize) {
         self.page = height.max(1);
-        let h = self.page as u64;
-        let end = self.view_end();
-        if self.top < self.dropped {
-            self.top = self.dropped;
-        }
-        if self.selected < self.top {
-            self.top = self.selected;
-        } else if self.selected >= self.top + h {
-            self.top = self.selected + 1 - h;
+        let h = self.page;
+        let len = self.view_len();
+        let sel = self.pos_of(self.selected).min(len.saturating_sub(1));
+        let mut top = self.pos_of(self.top);
+        if sel < top {
+            top = sel;
+        } else if sel >= top + h {
+            top = sel + 1 - h;
         }
         // Fill the screen when the log is longer than it.
-        let min_top = end.saturating_sub(h).max(self.dropped);
-        if self.top > min_top {
-            self.top = min_top;
-        }
+        top = top.min(len.saturating_sub(h));
+        self.top = self.seq_at(top).unwrap_or(self.dropped);
     }
+}
+
+/// MAV_SEVERITY_WARNING: this and the lower numbers are warnings or worse.
+const WARNING: u8 = 4;
+
+/// A phase by its name or the table's short name, in any case: `MISN`, `mission`,
+/// `on mission`, `rtl`.
+fn phase_named(name: &str) -> Option<Phase> {
+    let name = name.trim().to_lowercase();
+    if name.is_empty() {
+        return None;
+    }
+    Phase::ALL
+        .into_iter()
+        .find(|&p| {
+            crate::format::phase_short(p).to_lowercase() == name || p.name().to_lowercase() == name
+        })
+        .or_else(|| {
+            Phase::ALL
+                .into_iter()
+                .find(|p| p.name().to_lowercase().contains(&name))
+        })
+}
+
+/// A vehicle time as the table writes it (`m:ss.s`, minutes going past 59), or with
+/// hours (`h:mm:ss`), or in seconds (`97.5`).
+pub fn parse_time(text: &str) -> Option<f64> {
+    let mut secs = 0.0;
+    let parts: Vec<&str> = text.trim().split(':').collect();
+    if parts.len() > 3 || parts.iter().any(|p| p.is_empty()) {
+        return None;
+    }
+    for (i, p) in parts.iter().enumerate() {
+        let v: f64 = p.parse().ok()?;
+        if !v.is_finite() || v < 0.0 || (i > 0 && v >= 60.0) {
+            return None;
+        }
+        secs = secs * 60.0 + v;
+    }
+    Some(secs)
 }
 
 #[cfg(test)]
@@ -821,6 +1350,7 @@ mod tests {
             no_color: false,
             history: 100,
             link: None,
+            bell: false,
         }
     }
 
@@ -862,11 +1392,21 @@ mod tests {
         assert_eq!(a.view_end(), 10);
         assert_eq!(a.waiting_behind_freeze(), 10);
         a.key(key('G'));
-        assert_eq!(a.selected(), 9, "G stays inside the frozen view");
-        a.key(key('f'));
-        assert_eq!(a.selected(), 19, "unfreezing follows again");
+        assert_eq!(a.selected(), 19, "G goes to the last row, the newest");
+        assert!(
+            !a.frozen() && a.following(),
+            "and follows again, as f would"
+        );
         a.push_row(judged(20.0, Cell::Normal));
         assert_eq!(a.selected(), 20);
+        a.key(key('f'));
+        a.push_row(judged(21.0, Cell::Normal));
+        a.key(KeyEvent::new(KeyCode::End, KeyModifiers::NONE));
+        assert_eq!(a.selected(), 21, "End as G");
+        a.key(key('f'));
+        a.push_row(judged(22.0, Cell::Normal));
+        a.key(key('f'));
+        assert_eq!(a.selected(), 22, "unfreezing follows again");
     }
 
     #[test]
@@ -920,7 +1460,31 @@ mod tests {
         for _ in 0..40 {
             a.key(key('['));
         }
-        assert!((a.window().threshold - THRESHOLD_STEP).abs() < 1e-9);
+        assert_eq!(a.window().threshold, threshold_at_step(1));
+    }
+
+    #[test]
+    fn every_slider_step_is_the_number_its_text_says() {
+        let mut a = app(Mode::Review, usize::MAX);
+        for _ in 0..THRESHOLD_STEPS {
+            a.key(key('['));
+        }
+        for k in 1..=THRESHOLD_STEPS {
+            let shown = format!("{:.2}", a.window().threshold);
+            assert_eq!(
+                a.window().threshold,
+                shown.parse::<f64>().unwrap(),
+                "step {k}"
+            );
+            assert_eq!(step_of_threshold(a.window().threshold), k);
+            a.key(key(']'));
+        }
+        assert_eq!(a.window().threshold, 1.0);
+        // Down again from the top lands on the same numbers.
+        for k in (1..THRESHOLD_STEPS).rev() {
+            a.key(key('['));
+            assert_eq!(a.window().threshold, threshold_at_step(k));
+        }
     }
 
     #[test]
@@ -1003,6 +1567,274 @@ mod tests {
         a.push(Feed::Row(Box::new(judged(1.0, Cell::Normal))));
         assert!(matches!(a.link(), LinkState::Connected(_)));
         assert_eq!(a.gaps(), 1);
+    }
+
+    fn enter() -> KeyEvent {
+        KeyEvent::new(KeyCode::Enter, KeyModifiers::NONE)
+    }
+
+    fn esc() -> KeyEvent {
+        KeyEvent::new(KeyCode::Esc, KeyModifiers::NONE)
+    }
+
+    fn typed(a: &mut App, text: &str) {
+        for c in text.chars() {
+            a.key(key(c));
+        }
+        a.key(enter());
+    }
+
+    /// Rows 0..20 s: 5..8 both (rule R1, model LOF), 12 rule only (R2), the rest normal;
+    /// phases: takeoff before 10 s, on mission after.
+    fn varied() -> App {
+        use radd_core::judge::matrix::{Violation, Vote};
+        use radd_core::judge::severity::Severity;
+        let mut a = app(Mode::Review, usize::MAX);
+        for i in 0..20 {
+            let cell = match i {
+                5..=7 => Cell::Both,
+                12 => Cell::RuleBroken,
+                _ => Cell::Normal,
+            };
+            let mut j = judged(f64::from(i), cell);
+            j.row.phase = if i < 10 {
+                Phase::Takeoff
+            } else {
+                Phase::OnMission
+            };
+            if cell.anomalous() {
+                j.decision.violations.push(Violation {
+                    rule: if i == 12 { "copter.R2" } else { "copter.R1" }.into(),
+                    subject: "roll".into(),
+                    value: 1.0,
+                    bound: 0.5,
+                    distance: 0.5,
+                    severity: Severity::Warning,
+                    text: "roll too far".into(),
+                });
+            }
+            j.decision.votes.push(Vote {
+                model: "LOF".into(),
+                score: 1.0,
+                threshold: 0.5,
+                anomalous: cell == Cell::Both,
+            });
+            if i == 3 || i == 15 {
+                j.row.events.push(radd_core::telemetry::TextEvent {
+                    t: f64::from(i),
+                    severity: if i == 3 { 4 } else { 6 },
+                    text: "msg".into(),
+                });
+            }
+            if i == 17 {
+                j.row.events.push(radd_core::telemetry::TextEvent {
+                    t: 17.0,
+                    severity: 2,
+                    text: "Crash: Disarming".into(),
+                });
+            }
+            a.push_row(j);
+        }
+        a.refresh();
+        a
+    }
+
+    #[test]
+    fn filters_show_only_their_rows_and_one_key_clears_them() {
+        let mut a = varied();
+        a.key(key('o'));
+        assert_eq!(a.filter(), Some(&Filter::Anomalous));
+        assert_eq!(a.view_len(), 4);
+        assert_eq!(a.selected(), 5, "the selection moves onto a row shown");
+        a.key(key('j'));
+        a.key(key('j'));
+        a.key(key('j'));
+        assert_eq!(a.selected(), 12, "j steps over the rows filtered out");
+        a.key(key('j'));
+        assert_eq!(a.selected(), 12, "the last row shown");
+        a.key(key('g'));
+        assert_eq!(a.selected(), 5);
+        assert_eq!(a.table_rows(10), vec![5, 6, 7, 12]);
+        a.key(key('x'));
+        assert_eq!(a.filter(), None);
+        assert_eq!(a.view_len(), 20);
+        assert_eq!(a.selected(), 5, "clearing keeps the row");
+
+        a.key(key('G'));
+        a.key(key('p'));
+        assert_eq!(a.filter(), Some(&Filter::Phase(Phase::OnMission)));
+        assert_eq!(a.view_len(), 10);
+        a.key(key('p'));
+        assert_eq!(a.filter(), None, "p again: every phase");
+        typed(&mut a, ":phase tkof");
+        assert_eq!(a.filter(), Some(&Filter::Phase(Phase::Takeoff)));
+        assert_eq!(a.view_len(), 10);
+
+        typed(&mut a, ":rule r2");
+        assert_eq!(a.table_rows(10), vec![12]);
+        typed(&mut a, ":model lof");
+        assert_eq!(a.table_rows(10), vec![5, 6, 7]);
+        typed(&mut a, ":model svm");
+        assert!(
+            a.status().unwrap().contains("no row matches"),
+            "{:?}",
+            a.status()
+        );
+        assert_eq!(a.table_rows(10), vec![5, 6, 7], "the filter before stays");
+
+        a.key(esc());
+        assert_eq!(a.filter(), None, "Esc clears a filter first");
+        assert!(!a.should_quit());
+        a.key(esc());
+        assert!(a.should_quit(), "then quits");
+    }
+
+    #[test]
+    fn a_live_filter_takes_new_rows_and_forgets_dropped_ones() {
+        let mut a = app(Mode::Live, 10);
+        for i in 0..10 {
+            let c = if i % 2 == 0 {
+                Cell::RuleBroken
+            } else {
+                Cell::Normal
+            };
+            a.push_row(judged(f64::from(i), c));
+        }
+        a.key(key('o'));
+        assert_eq!(a.view_len(), 5);
+        for i in 10..16 {
+            let c = if i % 2 == 0 {
+                Cell::RuleBroken
+            } else {
+                Cell::Normal
+            };
+            a.push_row(judged(f64::from(i), c));
+        }
+        assert_eq!(a.dropped(), 6);
+        assert_eq!(a.table_rows(20), vec![6, 8, 10, 12, 14]);
+    }
+
+    #[test]
+    fn w_goes_to_autopilot_warnings_and_colon_to_a_time() {
+        let mut a = varied();
+        a.key(key('w'));
+        assert_eq!(a.selected(), 3, "severity 4 is a warning");
+        a.key(key('w'));
+        assert_eq!(a.selected(), 17, "severity 6 (info) is passed over");
+        a.key(key('w'));
+        assert!(a.status().unwrap().contains("no autopilot warning after"));
+        a.key(key('W'));
+        assert_eq!(a.selected(), 3);
+        typed(&mut a, ":0:12");
+        assert_eq!(a.selected(), 12);
+        typed(&mut a, ":9.5");
+        assert_eq!(a.selected(), 10, "the first row at or after the time");
+        typed(&mut a, ":99:00");
+        assert_eq!(a.selected(), 19, "past the end: the last row");
+        typed(&mut a, ":bogus");
+        assert!(a.status().unwrap().contains("not a time or a filter"));
+        assert_eq!(parse_time("1:37"), Some(97.0));
+        assert_eq!(parse_time("1:37.5"), Some(97.5));
+        assert_eq!(parse_time("1:02:03"), Some(3723.0));
+        assert_eq!(parse_time("1:75"), None);
+        assert_eq!(parse_time("-3"), None);
+        assert_eq!(parse_time("1::2"), None);
+    }
+
+    #[test]
+    fn q_in_an_overlay_closes_it_and_enter_describes_the_row() {
+        let mut a = varied();
+        a.key(enter());
+        assert_eq!(a.overlay(), Some(Overlay::Describe));
+        a.key(key('j'));
+        assert_eq!(a.overlay_scroll(), 1, "j scrolls the view");
+        a.key(key('q'));
+        assert_eq!(a.overlay(), None);
+        assert!(!a.should_quit(), "q closed the view, not radd");
+        a.key(key('P'));
+        assert_eq!(a.overlay(), Some(Overlay::Problems));
+        a.key(esc());
+        assert_eq!(a.overlay(), None);
+        assert!(!a.should_quit());
+        a.key(key('?'));
+        a.key(key('q'));
+        assert!(!a.help_shown() && !a.should_quit());
+        a.key(key('q'));
+        assert!(a.should_quit());
+    }
+
+    #[test]
+    fn the_bell_rings_once_for_an_alert_that_rows_raise_live() {
+        let mut a = App::new(Options {
+            bell: true,
+            ..options_for(Mode::Live)
+        });
+        for i in 0..5 {
+            a.push_row(judged(f64::from(i), Cell::Normal));
+        }
+        a.refresh();
+        assert!(!a.take_bell());
+        for i in 5..8 {
+            a.push_row(judged(f64::from(i), Cell::Both));
+        }
+        a.refresh();
+        assert!(a.take_bell(), "a new alert rings");
+        assert!(!a.take_bell(), "once");
+        a.push_row(judged(8.0, Cell::Both));
+        a.refresh();
+        assert!(!a.take_bell(), "the same alert going on does not ring");
+        for _ in 0..3 {
+            a.key(key(']'));
+            a.key(key('['));
+        }
+        a.refresh();
+        assert!(!a.take_bell(), "the slider moving does not ring");
+
+        let mut quiet = App::new(options_for(Mode::Live));
+        for i in 0..8 {
+            quiet.push_row(judged(
+                f64::from(i),
+                if i > 4 { Cell::Both } else { Cell::Normal },
+            ));
+        }
+        quiet.refresh();
+        assert_eq!(quiet.alerts().len(), 1);
+        assert!(!quiet.take_bell(), "no bell unless asked for");
+    }
+
+    #[test]
+    fn a_silence_is_an_alert_the_slider_does_not_move() {
+        let mut a = app(Mode::Review, usize::MAX);
+        for i in 0..10 {
+            a.push_row(judged(f64::from(i), Cell::Normal));
+        }
+        let silence = |began: bool, at_t: f64| Silence {
+            message: "HEARTBEAT",
+            began,
+            since_t: 9.0,
+            at_t,
+            recv_t: at_t,
+            seconds: at_t - 9.0,
+        };
+        a.push(Feed::Silence(
+            Box::new(silence(true, 12.0)),
+            Phase::OnMission,
+        ));
+        a.refresh();
+        assert_eq!(a.alerts().len(), 1);
+        assert_eq!(a.gaps(), 1);
+        assert_eq!(a.problem_log().len(), 1);
+        a.push(Feed::Silence(
+            Box::new(silence(false, 20.0)),
+            Phase::OnMission,
+        ));
+        for i in 20..25 {
+            a.push_row(judged(f64::from(i), Cell::Normal));
+        }
+        a.key(key(']'));
+        assert_eq!(a.alerts().len(), 1, "still one alert, now cleared");
+        assert_eq!(a.alerts()[0].alert.end, Some(20.0));
+        assert_eq!(a.alerts()[0].onset, 9, "from the row last heard");
     }
 
     #[test]

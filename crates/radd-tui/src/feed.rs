@@ -8,7 +8,8 @@ use radd_core::StopToken;
 use radd_core::judge::engine::Judge;
 use radd_core::judge::matrix::Judged;
 use radd_core::stream::{Note, RowStream, for_each_row};
-use radd_core::telemetry::row::Row;
+use radd_core::telemetry::row::{Phase, Row};
+use radd_core::telemetry::watchdog::Silence;
 use radd_core::vehicle::Vehicle;
 
 /// What the reading thread tells the screen.
@@ -18,6 +19,9 @@ pub enum Feed {
     Link(Link),
     /// What the stream knows of the vehicle changed.
     Vehicle(Box<Vehicle>),
+    /// A watched vehicle message went silent or spoke again, with the phase the vehicle
+    /// was last in: the silence alert `radd check` raises, and a gap in the header.
+    Silence(Box<Silence>, Phase),
     /// The source ended (a log read to its end, a link given up); the text says how.
     End(String),
 }
@@ -27,21 +31,24 @@ pub enum Feed {
 pub enum Link {
     Connected(String),
     Gap(String),
+    /// Damaged input, a profile set aside: anything the stream could not take as it came.
     Problem(String),
+    /// The stream's clocks: a reboot, a clock outlier dropped, a frozen clock.
+    Clock(String),
+    /// A live link gave up reconnecting.
+    Lost(String),
 }
 
 impl Feed {
-    /// What the screen is told of a note of the stream; `None` for what it need not be
-    /// (the vehicle speaking again: its rows say so).
+    /// What the screen is told of a note of the stream; `None` for what it need not be.
     pub fn of(note: Note) -> Option<Feed> {
         Some(Feed::Link(match note {
             Note::Connected(peer) => Link::Connected(peer),
             Note::Gap(reason) => Link::Gap(reason),
             Note::Problem(p) => Link::Problem(p.to_string()),
-            Note::Silence(s, _) if s.began => Link::Gap(s.describe()),
-            Note::Silence(..) => return None,
-            Note::Clock(text) => Link::Problem(text),
-            Note::LinkLost(reason) => Link::Problem(format!("link lost: {reason}")),
+            Note::Silence(s, phase) => return Some(Feed::Silence(Box::new(s), phase)),
+            Note::Clock(text) => Link::Clock(text),
+            Note::LinkLost(reason) => Link::Lost(format!("link lost: {reason}")),
             Note::Vehicle(v) => return Some(Feed::Vehicle(v)),
         }))
     }

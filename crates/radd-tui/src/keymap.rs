@@ -19,6 +19,11 @@ pub enum Action {
     PreviousAnomaly,
     NextAlert,
     PreviousAlert,
+    /// The next row with an autopilot message of severity warning or worse.
+    NextWarning,
+    PreviousWarning,
+    /// The `:` prompt: a time to go to, or a filter.
+    Command,
     Search,
     NextMatch,
     PreviousMatch,
@@ -26,11 +31,23 @@ pub enum Action {
     LowerThreshold,
     LongerWindow,
     ShorterWindow,
+    OnlyAnomalous,
+    /// Only rows of the selected row's phase.
+    OnlyPhase,
+    ClearFilter,
+    DetailsDown,
+    DetailsUp,
+    /// The selected row in full, on the whole screen.
+    Describe,
+    /// The input's problems, with times.
+    Problems,
     Freeze,
     /// A live link that is down: try again now instead of waiting out the back-off.
     Reconnect,
     NextTheme,
     Help,
+    /// Clears the filter, or quits when there is none (overlays close before keys act).
+    Back,
     Quit,
 }
 
@@ -90,8 +107,9 @@ pub struct Entry {
 use Action as A;
 
 /// The keys, in the order the help lists them. Lnav, less, visidata and bottom agree on
-/// most of them (`j/k`, `g/G`, `/ n N`, `?`, `q`); `e/E` is lnav's next error, `f`
-/// bottom's freeze.
+/// most of them (`j/k`, `g/G`, `/ n N`, `?`, `q`); `e/E` is lnav's next error, `w/W` its
+/// next warning, `:` a jump as in less and vim, `f` bottom's freeze, Enter k9s's
+/// describe.
 pub const KEYMAP: &[Entry] = &[
     Entry {
         keys: "j / k, ↓ / ↑",
@@ -140,6 +158,43 @@ pub const KEYMAP: &[Entry] = &[
         bindings: &[(ch('a'), A::NextAlert), (ch('A'), A::PreviousAlert)],
     },
     Entry {
+        keys: "w / W",
+        help: "next / previous autopilot warning (or worse)",
+        bindings: &[
+            (plain('w'), A::NextWarning),
+            (plain('W'), A::PreviousWarning),
+        ],
+    },
+    Entry {
+        keys: "Enter",
+        help: "describe the row: rules, votes, alert, messages",
+        bindings: &[(code(KeyCode::Enter), A::Describe)],
+    },
+    Entry {
+        keys: "} / {",
+        help: "scroll the details down / up",
+        bindings: &[(ch('}'), A::DetailsDown), (ch('{'), A::DetailsUp)],
+    },
+    Entry {
+        keys: ": then 1:37",
+        help: "go to a time (m:ss.s, h:mm:ss or seconds)",
+        bindings: &[(ch(':'), A::Command)],
+    },
+    Entry {
+        keys: "o / p, x",
+        help: "only anomalous rows / this phase; clear",
+        bindings: &[
+            (plain('o'), A::OnlyAnomalous),
+            (plain('p'), A::OnlyPhase),
+            (plain('x'), A::ClearFilter),
+        ],
+    },
+    Entry {
+        keys: ":rule R, :model M",
+        help: "only rows breaking rule R / flagged by model M",
+        bindings: &[],
+    },
+    Entry {
         keys: "/ then n / N",
         help: "search time, phase, mode, rules, models, text",
         bindings: &[
@@ -175,6 +230,11 @@ pub const KEYMAP: &[Entry] = &[
         bindings: &[(plain('f'), A::Freeze), (plain('r'), A::Reconnect)],
     },
     Entry {
+        keys: "P",
+        help: "problems: input damage, link errors, reboots",
+        bindings: &[(ch('P'), A::Problems)],
+    },
+    Entry {
         keys: "t",
         help: "next theme",
         bindings: &[(ch('t'), A::NextTheme)],
@@ -190,13 +250,14 @@ pub const KEYMAP: &[Entry] = &[
         bindings: &[(ch('?'), A::Help)],
     },
     Entry {
-        keys: "q, Esc, ^c",
-        help: "quit",
-        bindings: &[
-            (ch('q'), A::Quit),
-            (code(KeyCode::Esc), A::Quit),
-            (ctrl('c'), A::Quit),
-        ],
+        keys: "q, ^c",
+        help: "quit (q in a view closes the view)",
+        bindings: &[(ch('q'), A::Quit), (ctrl('c'), A::Quit)],
+    },
+    Entry {
+        keys: "Esc",
+        help: "close the view, clear the filter, or quit",
+        bindings: &[(code(KeyCode::Esc), A::Back)],
     },
 ];
 
@@ -209,6 +270,8 @@ pub const HINTS: &[(Action, &str)] = &[
     (A::Down, "j/k move"),
     (A::NextAnomaly, "e/E anomaly"),
     (A::NextAlert, "a/A alert"),
+    (A::Describe, "Enter describe"),
+    (A::OnlyAnomalous, "o/p/x filter"),
     (A::RaiseThreshold, "[/] threshold"),
     (A::LongerWindow, "</> window"),
     (A::Search, "/ search"),

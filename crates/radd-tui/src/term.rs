@@ -108,6 +108,12 @@ pub fn run(mut app: App, feed: &Receiver<Feed>, stop: &StopToken) -> io::Result<
         if dirty {
             terminal.draw(|f| ui::render(f, &mut app))?;
             dirty = false;
+            if app.take_bell() {
+                // BEL: the terminal rings or flashes, as the user set it up to.
+                let out = terminal.backend_mut();
+                io::Write::write_all(out, b"\x07")?;
+                io::Write::flush(out)?;
+            }
             assert!(
                 !panic_seam,
                 "{PANIC_SEAM} is set: panicking after the first frame"

@@ -14,7 +14,7 @@ use crate::app::App;
 use crate::format::{fmt_t, short, symbol};
 use crate::theme::Theme;
 
-fn severity_name(s: u8) -> &'static str {
+pub(super) fn severity_name(s: u8) -> &'static str {
     match s {
         0 => "EMERG",
         1 => "ALERT",
@@ -27,29 +27,68 @@ fn severity_name(s: u8) -> &'static str {
     }
 }
 
+fn block(wide: bool) -> Block<'static> {
+    Block::default().borders(if wide {
+        Borders::LEFT | Borders::TOP
+    } else {
+        Borders::TOP
+    })
+}
+
+/// Where the details' text goes in their pane.
+pub(super) fn text_area(area: Rect, wide: bool) -> Rect {
+    block(wide).inner(area)
+}
+
+/// How many lines the details have, and how many the pane shows at once (one fewer
+/// than its height when they overflow: the last line says how to see the rest).
+pub(super) fn fit(app: &App, area: Rect, wide: bool) -> (usize, usize) {
+    let inner = text_area(area, wide);
+    let n = lines(app, app.theme(), inner.width, wide).len();
+    let h = inner.height as usize;
+    (n, if n > h { h.saturating_sub(1) } else { h })
+}
+
 pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme, wide: bool) {
     let Some(j) = app.selected_row() else {
         return;
     };
-    let d = &j.decision;
     let title = format!(" row {} ", fmt_t(j.row.t));
-    let block = Block::default()
-        .borders(if wide {
-            Borders::LEFT | Borders::TOP
-        } else {
-            Borders::TOP
-        })
-        .border_style(theme.dim())
-        .title(Span::styled(
-            title,
-            theme.dim().add_modifier(Modifier::BOLD),
-        ));
+    let block = block(wide).border_style(theme.dim()).title(Span::styled(
+        title,
+        theme.dim().add_modifier(Modifier::BOLD),
+    ));
     let inner = block.inner(area);
     block.render(area, buf);
+    let mut all = lines(app, theme, inner.width, wide);
+    let h = inner.height as usize;
+    let total = all.len();
+    if total > h && h > 0 {
+        let from = app.details_scroll().min(total - (h - 1));
+        let shown = h - 1;
+        all = all.into_iter().skip(from).take(shown).collect();
+        all.push(Line::styled(
+            format!(
+                " lines {}–{} of {total} · }} {{ scroll · Enter shows the whole row",
+                from + 1,
+                from + shown
+            ),
+            theme.dim().add_modifier(Modifier::ITALIC),
+        ));
+    }
+    Paragraph::new(all).style(theme.base()).render(inner, buf);
+}
+
+/// Everything the details say of the selected row, for a pane `width` wide.
+fn lines(app: &App, theme: &Theme, width: u16, wide: bool) -> Vec<Line<'static>> {
+    let Some(j) = app.selected_row() else {
+        return Vec::new();
+    };
+    let d = &j.decision;
     let base = theme.base();
     let dim = theme.dim();
     let bold = base.add_modifier(Modifier::BOLD);
-    let mut lines: Vec<Line> = Vec::new();
+    let mut lines: Vec<Line<'static>> = Vec::new();
 
     // What the row is and where the matrix put it.
     let mut head = vec![
@@ -107,9 +146,9 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
         ]));
     }
 
-    let mut rule_lines: Vec<Line> = Vec::new();
-    let mut vote_lines: Vec<Line> = Vec::new();
-    let mut rest: Vec<Line> = Vec::new();
+    let mut rule_lines: Vec<Line<'static>> = Vec::new();
+    let mut vote_lines: Vec<Line<'static>> = Vec::new();
+    let mut rest: Vec<Line<'static>> = Vec::new();
     // Broken rules, with their evidence.
     let counts = format!(
         "{} rules checked, {} not checked",
@@ -126,7 +165,7 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
             theme.outcome(Cell::RuleBroken).add_modifier(Modifier::BOLD),
         ));
         for v in &d.violations {
-            let mut spans = vec![
+            let spans = vec![
                 Span::styled(format!("  {} ", sanitize(&v.rule)), bold),
                 Span::styled(
                     format!(
@@ -139,10 +178,14 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
                     base,
                 ),
             ];
-            if wide {
-                spans.push(Span::styled(format!("  {}", sanitize(&v.text)), dim));
-            }
             rule_lines.push(Line::from(spans));
+            if wide {
+                // The sentence on lines of its own, so a narrow pane wraps it rather than
+                // cutting it off.
+                for part in wrap(&sanitize(&v.text), width.saturating_sub(4) as usize) {
+                    rule_lines.push(Line::styled(format!("    {part}"), dim));
+                }
+            }
         }
     }
 
@@ -208,7 +251,7 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
             } else {
                 // Packed into as few lines as the pane's width allows, in two significant
                 // digits: the five votes fit one line from about 84 columns.
-                let width = inner.width as usize;
+                let width = width as usize;
                 let mut spans = vec![Span::styled(
                     format!("votes {yes}/{}:", d.votes.len()),
                     verdict_style,
@@ -286,22 +329,44 @@ pub(super) fn draw_details(buf: &mut Buffer, area: Rect, app: &App, theme: &Them
         lines.extend(rule_lines);
         lines.extend(vote_lines);
     } else {
-        // 80×24 has six lines here: the vote line comes before the rules so it is never
-        // cut off, and a long list of broken rules says how many it could not show.
+        // 80×24 has six lines here: the vote line comes before the rules so it is shown
+        // without scrolling.
         lines.extend(vote_lines);
-        let room = (inner.height as usize).saturating_sub(lines.len()).max(2);
-        if rule_lines.len() > room {
-            let hidden = rule_lines.len() - (room - 1);
-            rule_lines.truncate(room - 1);
-            rule_lines.push(Line::styled(
-                format!("  … and {hidden} more (a wider terminal shows them all)"),
-                dim,
-            ));
-        }
         lines.extend(rule_lines);
     }
     lines.extend(rest);
-    Paragraph::new(lines).style(base).render(inner, buf);
+    lines
+}
+
+/// `text` in lines of at most `width` characters, broken between words where it can.
+pub(super) fn wrap(text: &str, width: usize) -> Vec<String> {
+    let width = width.max(8);
+    let mut out = Vec::new();
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        let mut word = word.to_string();
+        // A word longer than a line is cut into pieces.
+        while word.chars().count() > width {
+            if !line.is_empty() {
+                out.push(std::mem::take(&mut line));
+            }
+            let head: String = word.chars().take(width).collect();
+            word = word.chars().skip(width).collect();
+            out.push(head);
+        }
+        let n = line.chars().count();
+        if n > 0 && n + 1 + word.chars().count() > width {
+            out.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(&word);
+    }
+    if !line.is_empty() {
+        out.push(line);
+    }
+    out
 }
 
 /// Two significant digits: 93, 8.7, 0.31, 1.2e6.
@@ -319,7 +384,7 @@ fn sig2(v: f64) -> String {
     }
 }
 
-fn cell_sentence(c: Cell) -> &'static str {
+pub(super) fn cell_sentence(c: Cell) -> &'static str {
     match c {
         Cell::Normal => "normal",
         Cell::RuleBroken => "rule broken",

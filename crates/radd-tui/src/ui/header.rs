@@ -10,7 +10,7 @@ use radd_core::vehicle::VehicleKind;
 
 use super::paint::put;
 use crate::app::{App, LinkState, Mode};
-use crate::format::fmt_t;
+use crate::format::{count, fmt_t};
 use crate::theme::Theme;
 
 pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme) {
@@ -62,11 +62,29 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
         w,
         hs.add_modifier(Modifier::BOLD),
     );
-    // The link state and the row count matter more than a long path: the source gives
-    // way first, keeping its end (the file name, the port).
-    let rows_text = format!(" │ {} rows", app.len() as u64 + app.dropped());
-    let room = (right.saturating_sub(x) as usize)
-        .saturating_sub(3 + link.chars().count() + rows_text.chars().count());
+    // The link state, the row count and the problems' count matter more than a long
+    // path: the source gives way first, keeping its end (the file name, the port); the
+    // last problem's text takes what is left.
+    let mut counts = format!(
+        " │ {}",
+        count(app.len() as u64 + app.dropped(), "row", "rows")
+    );
+    if app.gaps() > 0 {
+        counts.push_str(&format!(" │ {}", count(app.gaps(), "gap", "gaps")));
+    }
+    let (np, last) = app.problems();
+    if np > 0 {
+        counts.push_str(&format!(" │ ⚠ {} (P)", count(np, "problem", "problems")));
+    }
+    // After the source, the link state's reason gives way too, keeping its start.
+    let line_room = (right.saturating_sub(x) as usize).saturating_sub(3 + counts.chars().count());
+    let link = if link.chars().count() > line_room {
+        let keep: String = link.chars().take(line_room.saturating_sub(1)).collect();
+        format!("{keep}…")
+    } else {
+        link
+    };
+    let room = line_room.saturating_sub(link.chars().count());
     let source = app.source();
     let n = source.chars().count();
     let shown: String = if n <= room {
@@ -80,16 +98,9 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
     x = put(buf, x, area.y, &shown, right.saturating_sub(x), hs);
     x = put(buf, x, area.y, " │ ", right.saturating_sub(x), hs);
     x = put(buf, x, area.y, &link, right.saturating_sub(x), link_style);
-    let mut tail = rows_text;
-    if app.gaps() > 0 {
-        tail.push_str(&format!(" │ {} gaps", app.gaps()));
-    }
-    let (np, last) = app.problems();
-    if np > 0 {
-        tail.push_str(&format!(" │ ⚠ {np} problems"));
-        if let Some(p) = last {
-            tail.push_str(&format!(": {p}"));
-        }
+    let mut tail = counts;
+    if let Some(p) = last {
+        tail.push_str(&format!(": {p}"));
     }
     put(buf, x, area.y, &tail, right.saturating_sub(x), hs);
 
@@ -117,6 +128,24 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
         phase_style,
     );
     x = put(buf, x, y, " │ ", right.saturating_sub(x), hs);
+    if let Some(f) = app.filter() {
+        // Before the alert state: a filtered table must say so where the eye starts.
+        let text = format!(
+            "FILTER {}: {} of {} (x clears)",
+            f.describe(),
+            app.view_len(),
+            count(app.len() as u64, "row", "rows")
+        );
+        x = put(
+            buf,
+            x,
+            y,
+            &text,
+            right.saturating_sub(x),
+            hs.add_modifier(Modifier::BOLD | Modifier::REVERSED),
+        );
+        x = put(buf, x, y, " │ ", right.saturating_sub(x), hs);
+    }
     let n = app.alerts().len();
     let (alert_text, alert_style) = match app.alert_at(app.selected()) {
         Some(k) => (
@@ -158,7 +187,11 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
     if let Some(by) = sel.and_then(|j| j.row.armed_by).filter(|b| !b.is_direct()) {
         rest.push_str(&format!(" │ armed: {by}"));
     }
-    rest.push_str(&format!(" │ {} anomalous rows", app.anomalous_rows()));
+    let anomalous = app.anomalous_rows();
+    rest.push_str(&format!(
+        " │ {anomalous} anomalous {}",
+        if anomalous == 1 { "row" } else { "rows" }
+    ));
     if app.frozen() {
         rest.push_str(&format!(" │ FROZEN +{} new", app.waiting_behind_freeze()));
     } else if app.mode == Mode::Live && app.following() {

@@ -4,7 +4,8 @@ use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::Modifier;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Borders, Clear, Paragraph, Widget};
+
+use super::describe::draw_overlay;
 
 use radd_core::judge::matrix::Cell;
 use radd_core::text::sanitize;
@@ -16,9 +17,9 @@ use crate::keymap::{Action, HINTS, KEYMAP};
 use crate::theme::Theme;
 
 pub(super) fn draw_help_line(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme) {
-    let (text, style) = if let Some(input) = app.input() {
+    let (text, style) = if let Some((prompt, input)) = app.input() {
         (
-            format!("/{}█", sanitize(input)),
+            format!("{}{}█", prompt.symbol(), sanitize(input)),
             theme.base().add_modifier(Modifier::BOLD),
         )
     } else if let Some(s) = app.status() {
@@ -51,38 +52,42 @@ pub(super) fn draw_help_line(buf: &mut Buffer, area: Rect, app: &App, theme: &Th
     put(buf, area.x, area.y, &text, area.width, style);
 }
 
-pub(super) fn draw_help_overlay(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme) {
-    let w = 64.min(area.width.saturating_sub(2));
-    let h = (KEYMAP.len() as u16 + 6).min(area.height.saturating_sub(2));
-    let r = Rect {
+/// Where the help overlay goes on `area`: centred, as tall as its text or the screen.
+pub(super) fn help_rect(area: Rect) -> Rect {
+    let w = 72.min(area.width);
+    let h = (help_line_count() as u16 + 3).min(area.height);
+    Rect {
         x: area.x + (area.width - w) / 2,
         y: area.y + (area.height - h) / 2,
         width: w,
         height: h,
-    };
-    Clear.render(r, buf);
-    let block = Block::default()
-        .borders(Borders::ALL)
-        .border_style(theme.base().fg(theme.ui.accent))
-        .title(Span::styled(
-            " radd keys ",
-            theme.base().add_modifier(Modifier::BOLD),
-        ))
-        .style(theme.base());
-    let inner = block.inner(r);
-    block.render(r, buf);
-    let mut lines: Vec<Line> = KEYMAP
-        .iter()
-        .map(|e| {
-            Line::from(vec![
-                Span::styled(
-                    format!(" {:<20}", e.keys),
-                    theme.base().add_modifier(Modifier::BOLD),
-                ),
+    }
+}
+
+fn help_line_count() -> usize {
+    KEYMAP.len() + 3
+}
+
+/// Width of the keys' column.
+const KEYS_WIDTH: usize = 21;
+
+/// The help's text for a box `width` wide: every key of the key map (what a key does
+/// goes under it when the two do not fit side by side), the outcome legend, the theme.
+pub(super) fn help_lines(app: &App, theme: &Theme, width: u16) -> Vec<Line<'static>> {
+    let bold = theme.base().add_modifier(Modifier::BOLD);
+    let mut lines: Vec<Line<'static>> = Vec::new();
+    for e in KEYMAP {
+        let keys = format!(" {:<20}", e.keys);
+        if KEYS_WIDTH + e.help.chars().count() <= width as usize {
+            lines.push(Line::from(vec![
+                Span::styled(keys, bold),
                 Span::styled(e.help, theme.base()),
-            ])
-        })
-        .collect();
+            ]));
+        } else {
+            lines.push(Line::styled(keys, bold));
+            lines.push(Line::styled(format!("     {}", e.help), theme.base()));
+        }
+    }
     lines.push(Line::raw(""));
     let legend: Vec<Span> = [
         Cell::Normal,
@@ -96,8 +101,14 @@ pub(super) fn draw_help_overlay(buf: &mut Buffer, area: Rect, app: &App, theme: 
     .collect();
     lines.push(Line::from(legend));
     lines.push(Line::styled(
-        format!(" theme {} · ? or Esc closes", app.theme().name),
+        format!(" theme {} · ? closes too", app.theme().name),
         theme.dim(),
     ));
-    Paragraph::new(lines).style(theme.base()).render(inner, buf);
+    lines
+}
+
+pub(super) fn draw_help_overlay(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme) {
+    let r = help_rect(area);
+    let lines = help_lines(app, theme, super::describe::text_area(r).width);
+    draw_overlay(buf, r, "radd keys", lines, app, theme);
 }

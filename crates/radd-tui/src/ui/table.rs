@@ -192,8 +192,22 @@ pub(super) fn draw_table(buf: &mut Buffer, area: Rect, body: Rect, app: &App, th
         );
         return;
     }
-    let end = app.view_end();
-    for (i, seq) in (app.top()..end).take(body.height as usize).enumerate() {
+    let shown = app.table_rows(body.height as usize);
+    if shown.is_empty() {
+        let why = app.filter().map_or("no rows".into(), |f| {
+            format!("no row matches {} (x clears)", f.describe())
+        });
+        put(
+            buf,
+            body.x + 2,
+            body.y,
+            &why,
+            body.width.saturating_sub(2),
+            theme.dim(),
+        );
+        return;
+    }
+    for (i, &seq) in shown.iter().enumerate() {
         let Some(j) = app.row(seq) else { break };
         let y = body.y + i as u16;
         let cell = j.decision.cell;

@@ -215,6 +215,7 @@ fn tails_a_flaky_link_without_losing_frames_or_memory() {
         no_color: false,
         history: HISTORY,
         link: None,
+        bell: false,
     });
     let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
     let (mut draws, mut rows_seen, mut connects, mut problems) = (0u64, 0u64, 0u64, 0u64);

@@ -108,6 +108,7 @@ fn options(theme: Theme, no_color: bool) -> Options {
         no_color,
         history: usize::MAX,
         link: None,
+        bell: false,
     }
 }
 
@@ -521,4 +522,266 @@ fn a_theme_file_is_loaded_by_path_and_cycled_with_t() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("missing.toml"), "{err}");
+}
+
+fn press(app: &mut App, code: KeyCode) {
+    app.key(KeyEvent::new(code, KeyModifiers::NONE));
+}
+
+fn typed(app: &mut App, text: &str) {
+    for c in text.chars() {
+        press(app, KeyCode::Char(c));
+    }
+    press(app, KeyCode::Enter);
+}
+
+/// The crash flight with a row of many broken rules, a STATUSTEXT near it, and an alert.
+fn crash_with_many_rules() -> (Vec<Judged>, f64) {
+    let mut rows = crash_flight();
+    let i = rows
+        .iter()
+        .position(|j| j.row.t as u64 == 83)
+        .expect("row at 83 s");
+    let t = rows[i].row.t;
+    let extra: Vec<Violation> = [
+        (Field::Roll, 0.35, "multirotor.roll-tracking"),
+        (Field::Pitch, 0.35, "multirotor.pitch-tracking"),
+        (Field::RelativeAlt, 19.0, "domain.altitude-floor"),
+        (Field::Groundspeed, 2.0, "R-gs-hi"),
+        (Field::VibrationZ, 30.0, "multirotor.vibration"),
+        (Field::BatteryVoltage, 14.0, "multirotor.volts-per-cell"),
+        (Field::Yaw, 1.0, "R-yaw-lo"),
+        (Field::WpDist, 5.0, "R-wp-lo"),
+    ]
+    .iter()
+    .map(|&(f, b, id)| violation(&rows[i].row, f, b, id))
+    .collect::<Vec<_>>();
+    rows[i].decision.violations.extend(extra);
+    let next_t = rows[i + 1].row.t;
+    rows[i + 1].row.events.push(TextEvent {
+        t: next_t,
+        severity: 2,
+        text: "Crash: Disarming".into(),
+    });
+    (rows, t)
+}
+
+#[test]
+fn describe_view_shows_the_whole_row_at_80x24_and_60x15() {
+    let (rows, t) = crash_with_many_rules();
+    let rules: Vec<String> = rows
+        .iter()
+        .find(|j| j.row.t == t)
+        .unwrap()
+        .decision
+        .violations
+        .iter()
+        .map(|v| v.rule.clone())
+        .collect();
+    assert_eq!(rules.len(), 10);
+    let mut app = app_with(rows, dark(), false);
+    select_time(&mut app, t);
+    press(&mut app, KeyCode::Enter);
+    let first = text(&draw(&mut app, 80, 24));
+    insta::assert_snapshot!("describe_80x24", first);
+    for (w, h) in [(80, 24), (60, 15)] {
+        press(&mut app, KeyCode::Char('g'));
+        let mut seen = String::new();
+        for _ in 0..100 {
+            seen.push_str(&text(&draw(&mut app, w, h)));
+            press(&mut app, KeyCode::Char('j'));
+        }
+        for r in &rules {
+            assert!(seen.contains(r.as_str()), "{w}x{h}: {r}\n{seen}");
+        }
+        for part in [
+            "bound 31.00 %",
+            "model votes: 4 of 5 say anomaly",
+            "alert 1 of 1 (window, warning)",
+            "R-thr-lo ×",
+            "CRIT   Crash: Disarming",
+            "lines ",
+        ] {
+            assert!(seen.contains(part), "{w}x{h}: {part}\n{seen}");
+        }
+    }
+    let small = text(&draw(&mut app, 60, 15));
+    insta::assert_snapshot!("describe_60x15_scrolled", small);
+    press(&mut app, KeyCode::Char('q'));
+    assert!(app.overlay().is_none() && !app.should_quit());
+}
+
+#[test]
+fn the_details_scroll_to_every_broken_rule() {
+    let (rows, t) = crash_with_many_rules();
+    let mut app = app_with(rows, dark(), false);
+    select_time(&mut app, t);
+    let t0 = text(&draw(&mut app, 80, 24));
+    assert!(t0.contains("} { scroll"), "the pane says it scrolls:\n{t0}");
+    assert!(!t0.contains("R-wp-lo"), "{t0}");
+    for _ in 0..20 {
+        press(&mut app, KeyCode::Char('}'));
+    }
+    let t1 = text(&draw(&mut app, 80, 24));
+    assert!(t1.contains("R-wp-lo"), "scrolled to the last rule:\n{t1}");
+    assert!(app.details_scroll() < 20, "held within the text");
+    press(&mut app, KeyCode::Char('k'));
+    assert_eq!(app.details_scroll(), 0, "a new row starts at the top");
+}
+
+#[test]
+fn help_scrolls_at_60x15() {
+    let mut app = app_with(crash_flight(), dark(), false);
+    press(&mut app, KeyCode::Char('?'));
+    let t0 = text(&draw(&mut app, 60, 15));
+    insta::assert_snapshot!("help_60x15", t0);
+    assert!(t0.contains("lines 1–"), "{t0}");
+    let mut seen = t0;
+    for _ in 0..30 {
+        press(&mut app, KeyCode::Char('j'));
+        seen.push_str(&text(&draw(&mut app, 60, 15)));
+    }
+    for e in radd_tui::keymap::KEYMAP {
+        assert!(seen.contains(e.help), "{}", e.help);
+    }
+    press(&mut app, KeyCode::Char('q'));
+    assert!(!app.help_shown() && !app.should_quit());
+}
+
+#[test]
+fn a_filter_shows_in_the_header_and_the_table_keeps_to_it() {
+    let mut app = app_with(crash_flight(), dark(), false);
+    press(&mut app, KeyCode::Char('o'));
+    let t = text(&draw(&mut app, 80, 24));
+    insta::assert_snapshot!("filter_80x24", t);
+    assert!(t.contains("FILTER anomalous: 8 of 113 rows"), "{t}");
+    let table: Vec<&str> = t.lines().skip(3).take(8).collect();
+    assert!(
+        table
+            .iter()
+            .all(|l| l.contains("R rule") || l.contains("! both") || l.contains("E ensemble")),
+        "{t}"
+    );
+    typed(&mut app, ":rule climb");
+    let t = text(&draw(&mut app, 80, 24));
+    assert!(t.contains("FILTER rule climb: 3 of 113 rows"), "{t}");
+    press(&mut app, KeyCode::Char('x'));
+    let t = text(&draw(&mut app, 80, 24));
+    assert!(!t.contains("FILTER"), "{t}");
+}
+
+#[test]
+fn the_problems_view_lists_what_went_wrong_with_times() {
+    let rows = common::rows_of(&common::fixtures().join("sitl/normal_01.tlog"));
+    let mut app = App::new(options(dark(), false));
+    let mut rows = rows.into_iter();
+    for r in rows.by_ref().take(30) {
+        app.push(radd_tui::Feed::Row(Box::new(decide(r, Cell::Normal))));
+    }
+    app.push(radd_tui::Feed::Link(radd_tui::Link::Problem(
+        "tcp:127.0.0.1:5760: skipped 21 bytes at offset 4096".into(),
+    )));
+    for r in rows.by_ref().take(30) {
+        app.push(radd_tui::Feed::Row(Box::new(decide(r, Cell::Normal))));
+    }
+    app.push(radd_tui::Feed::Link(radd_tui::Link::Clock(
+        "the autopilot rebooted at 61.0 s: rows of boot 2 follow its own clock".into(),
+    )));
+    app.push(radd_tui::Feed::Link(radd_tui::Link::Gap(
+        "connection reset by peer".into(),
+    )));
+    let t = text(&draw(&mut app, 80, 24));
+    let header = t.lines().next().unwrap();
+    assert!(header.contains("│ 1 gap │ ⚠ 2 problems (P)"), "{header}");
+    app.push(radd_tui::Feed::End("done".into()));
+    press(&mut app, KeyCode::Char('P'));
+    let t = text(&draw(&mut app, 80, 24));
+    insta::assert_snapshot!("problems_80x24", t);
+    assert!(t.contains("2 problems · 1 gap"), "{t}");
+    for part in [
+        "input",
+        "skipped 21 bytes",
+        "clock",
+        "rebooted",
+        "link",
+        "reset",
+    ] {
+        assert!(t.contains(part), "{part}\n{t}");
+    }
+    press(&mut app, KeyCode::Char('q'));
+    assert!(app.overlay().is_none() && !app.should_quit());
+}
+
+#[test]
+fn the_header_counts_in_the_singular_and_keeps_its_problem_count_whole() {
+    let rows = crash_flight();
+    let mut app = App::new(Options {
+        source: format!("tcp:{}127.0.0.1:5760", "very.long.host.name.".repeat(4)),
+        mode: Mode::Live,
+        history: 1000,
+        ..options(dark(), false)
+    });
+    app.push(radd_tui::Feed::Row(Box::new(rows[0].clone())));
+    app.push(radd_tui::Feed::Link(radd_tui::Link::Problem(
+        "tcp:127.0.0.1:5760: skipped 21 bytes at offset 4096".into(),
+    )));
+    app.push(radd_tui::Feed::Link(radd_tui::Link::Gap("reset".into())));
+    let t = text(&draw(&mut app, 80, 24));
+    let header = t.lines().next().unwrap();
+    assert!(
+        header.contains("│ 1 row │ 1 gap │ ⚠ 1 problem (P)"),
+        "{header}"
+    );
+}
+
+#[test]
+fn clicking_the_timeline_goes_there() {
+    use ratatui::crossterm::event::{MouseButton, MouseEvent, MouseEventKind};
+    let mut app = app_with(crash_flight(), dark(), false);
+    let buf = draw(&mut app, 80, 24);
+    let tl = buf.area.height - 3;
+    let n = app.len() as u64;
+    for x in [0u16, 20, 40, 79] {
+        app.mouse(MouseEvent {
+            kind: MouseEventKind::Down(MouseButton::Left),
+            column: x,
+            row: tl,
+            modifiers: KeyModifiers::NONE,
+        });
+        assert_eq!(
+            app.selected(),
+            (u64::from(x) * n).div_ceil(80).min(n - 1),
+            "column {x}"
+        );
+        // The cursor is drawn where the click was.
+        let buf = draw(&mut app, 80, 24);
+        assert_eq!(buf[(x, tl)].symbol(), "▼", "column {x}");
+    }
+}
+
+#[test]
+fn the_selected_row_keeps_its_outcome_colour() {
+    for (name, _) in theme::BUILTIN {
+        let th = Theme::builtin(name).unwrap();
+        let rows = colour_rows();
+        let expect: Vec<(f64, Cell)> = rows.iter().map(|j| (j.row.t, j.decision.cell)).collect();
+        let mut app = app_with(rows, th.clone(), false);
+        for (t, cell) in expect {
+            select_time(&mut app, t);
+            let buf = draw(&mut app, 160, 48);
+            let y = row_line(&buf, t).unwrap();
+            assert!(line(&buf, y).starts_with('▶'));
+            let tx = find_x(&buf, y, &radd_tui::format::fmt_t(t)).unwrap();
+            assert_eq!(
+                buf[(tx, y)].fg,
+                th.outcome_color(cell),
+                "{name}: the selected {cell:?} row"
+            );
+            assert_ne!(
+                buf[(tx, y)].bg,
+                buf[(tx, y + 1)].bg,
+                "{name}: and is marked"
+            );
+        }
+    }
 }

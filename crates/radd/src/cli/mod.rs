@@ -298,6 +298,9 @@ pub struct TuiArgs {
     /// Rows a live view keeps; older rows are dropped (and counted).
     #[arg(long, default_value_t = radd_tui::app::DEFAULT_HISTORY)]
     pub history: usize,
+    /// Do not ring the terminal's bell when a live view raises a new alert.
+    #[arg(long)]
+    pub no_bell: bool,
 }
 
 #[derive(clap::Args)]

@@ -106,5 +106,6 @@ fn tui_options(
             Mode::Live => args.history,
         },
         link,
+        bell: mode == Mode::Live && !args.no_bell,
     })
 }

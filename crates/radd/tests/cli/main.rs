@@ -24,6 +24,7 @@ mod rules_check;
 mod rules_latency_flight;
 mod silence;
 mod support;
+mod tui_slider;
 mod tui_tmux;
 mod untrusted_text;
 mod vehicle_lines;

@@ -21,9 +21,14 @@ struct Session {
 
 impl Session {
     fn start(tag: &str, command: &str) -> Session {
+        Session::start_sized(tag, command, 100, 30)
+    }
+
+    fn start_sized(tag: &str, command: &str, width: u16, height: u16) -> Session {
         let name = format!("radd-test-{}-{tag}", std::process::id());
+        let (w, h) = (width.to_string(), height.to_string());
         let st = Command::new("tmux")
-            .args(["new-session", "-d", "-x", "100", "-y", "30", "-s", &name])
+            .args(["new-session", "-d", "-x", &w, "-y", &h, "-s", &name])
             .arg(command)
             .env_remove("NO_COLOR")
             .env_remove("RADD_THEME")
@@ -187,7 +192,11 @@ fn view_a_fault_flight_keys_and_clean_exit() {
         scr.contains("radd keys") && scr.contains("next / previous alert")
     });
 
-    // q: clean exit, terminal restored.
+    // q closes the overlay, not radd; q again quits: clean exit, terminal restored.
+    s.keys(&["q"]);
+    s.wait_for("q to close the help", |scr| {
+        !scr.contains("radd keys") && scr.contains("radd view")
+    });
     s.keys(&["q"]);
     let screen = s.wait_exit();
     assert!(screen.contains("radd-exit=0"), "{screen}");
@@ -489,4 +498,292 @@ fn the_viewer_refuses_a_stdout_that_is_not_a_terminal() {
         err.contains("not one") && err.contains("radd rows"),
         "{err}"
     );
+}
+
+/// The crash flight judged as `radd view --model BUILTIN` judges it.
+fn judged_crash() -> Vec<radd_core::judge::matrix::Judged> {
+    let cfg = radd_core::judge::engine::EngineConfig {
+        rules: Vec::new(),
+        model: Some(common::builtin_model()),
+        profile: None,
+        window: radd_core::judge::window::default_window(),
+    };
+    radd_core::judge::engine::judge_file(
+        &common::fixtures().join("sitl/motor_failure_crash_01.tlog"),
+        &cfg,
+        1.0,
+        |_| {},
+    )
+    .expect("judged")
+}
+
+fn view_crash_command() -> String {
+    shell(&format!(
+        "view {} --model {}",
+        common::fixtures()
+            .join("sitl/motor_failure_crash_01.tlog")
+            .display(),
+        common::builtin_model().display()
+    ))
+}
+
+#[test]
+#[ignore = "needs tmux"]
+fn enter_describes_a_crash_row_with_every_broken_rule_at_80x24_and_60x15() {
+    if !have_tmux() {
+        return;
+    }
+    let rows = judged_crash();
+    // The row of the crash that breaks the most rules.
+    let crash = rows
+        .iter()
+        .max_by_key(|j| {
+            (
+                j.decision.violations.len(),
+                std::cmp::Reverse((j.row.t * 10.0) as i64),
+            )
+        })
+        .expect("rows");
+    let rules: Vec<&str> = crash
+        .decision
+        .violations
+        .iter()
+        .map(|v| v.rule.as_str())
+        .collect();
+    assert!(
+        rules.len() >= 3,
+        "a crash row breaks several rules: {rules:?}"
+    );
+    let t = fmt_t(crash.row.t);
+    for (w, h) in [(80u16, 24u16), (60, 15)] {
+        let s = Session::start_sized(&format!("describe{w}"), &view_crash_command(), w, h);
+        s.wait_for("the log to load", |s| s.contains("end of log"));
+        s.keys(&[":"]);
+        for c in t.chars() {
+            s.keys(&[&c.to_string()]);
+        }
+        s.keys(&["Enter"]);
+        s.wait_for(&format!("{w}x{h}: :{t} to select the crash row"), |scr| {
+            scr.lines()
+                .find(|l| l.starts_with('▶'))
+                .is_some_and(|l| l.contains(&t))
+        });
+        s.keys(&["Enter"]);
+        let first = s.wait_for("the describe view", |scr| {
+            scr.contains(&format!("row {t}")) && scr.contains("broken rules (")
+        });
+        // Read it whole, a page at a time: every broken rule with its sentence's
+        // numbers, the votes, the alert, the messages.
+        let mut seen = first.clone();
+        let mut last = first;
+        for _ in 0..20 {
+            s.keys(&["PageDown"]);
+            let now = s.capture();
+            seen.push_str(&now);
+            if now == last {
+                break;
+            }
+            last = now;
+        }
+        for r in &rules {
+            assert!(
+                seen.contains(r),
+                "{w}x{h}: broken rule {r} in the describe view:\n{seen}"
+            );
+        }
+        for v in &crash.decision.violations {
+            let bound = format!("bound {}", radd_tui::format::short(v.bound));
+            assert!(
+                seen.contains(&bound),
+                "{w}x{h}: {bound} of {}:\n{seen}",
+                v.rule
+            );
+        }
+        for part in [
+            "model votes: ",
+            "alert 1 of",
+            "reasons",
+            "autopilot messages from",
+        ] {
+            assert!(seen.contains(part), "{w}x{h}: {part}:\n{seen}");
+        }
+        assert!(
+            !seen.chars().any(|c| c.is_control() && c != '\n'),
+            "no control character drawn"
+        );
+        // q closes the view, not radd.
+        s.keys(&["q"]);
+        let back = s.wait_for("q to close the describe view", |scr| {
+            !scr.contains("broken rules (") || scr.contains("radd view")
+        });
+        assert!(
+            back.contains("radd view"),
+            "{w}x{h}: radd is still running:\n{back}"
+        );
+        assert!(!back.contains("radd-exit="), "{back}");
+        s.keys(&["q"]);
+        assert!(s.wait_exit().contains("radd-exit=0"));
+    }
+}
+
+#[test]
+#[ignore = "needs tmux"]
+fn filters_show_only_their_rows_in_the_header_and_x_clears_them() {
+    if !have_tmux() {
+        return;
+    }
+    for (w, h) in [(80u16, 24u16), (60, 15)] {
+        let s = Session::start_sized(&format!("filter{w}"), &view_crash_command(), w, h);
+        s.wait_for("the log to load", |s| s.contains("end of log"));
+        let table = |scr: &str| -> Vec<String> {
+            scr.lines()
+                .filter(|l| l.chars().nth(4).is_some_and(|c| c.is_ascii_digit()) && l.contains(':'))
+                .map(str::to_string)
+                .collect()
+        };
+        // Only anomalous rows.
+        s.keys(&["o"]);
+        let scr = s.wait_for("the anomalous filter", |scr| {
+            scr.contains("FILTER anomalous")
+        });
+        let shown = table(&scr);
+        assert!(!shown.is_empty(), "{scr}");
+        assert!(
+            shown.iter().all(|l| ["R rule", "! both", "E ensem"]
+                .iter()
+                .any(|m| l.contains(m))),
+            "{w}x{h}: only anomalous rows:\n{scr}"
+        );
+        // One phase: the selected row's.
+        s.keys(&["x", "g", "p"]);
+        let scr = s.wait_for("the phase filter", |scr| scr.contains("FILTER phase"));
+        let phase = radd_tui::format::phase_short(radd_core::telemetry::Phase::Initialisation);
+        assert!(
+            table(&scr).iter().all(|l| l.contains(phase)),
+            "{w}x{h}:\n{scr}"
+        );
+        // One rule, one model, typed at the `:` prompt.
+        for (cmd, header, mark) in [
+            (":rule roll-tracking", "FILTER rule roll-tracking", "rule"),
+            (":model lof", "FILTER model lof", "nsemble"),
+        ] {
+            for c in cmd.chars() {
+                s.keys(&[&c.to_string()]);
+            }
+            s.keys(&["Enter"]);
+            let scr = s.wait_for(header, |scr| {
+                scr.contains(header) || scr.contains("no row matches")
+            });
+            assert!(scr.contains(header), "{w}x{h}: {cmd}:\n{scr}");
+            let shown = table(&scr);
+            assert!(!shown.is_empty(), "{scr}");
+            assert!(
+                shown
+                    .iter()
+                    .all(|l| l.contains(mark) || l.contains("! both")),
+                "{w}x{h}: {cmd}:\n{scr}"
+            );
+        }
+        s.keys(&["x"]);
+        let scr = s.wait_for("x to clear the filter", |scr| !scr.contains("FILTER"));
+        assert!(table(&scr).iter().any(|l| l.contains("· normal")), "{scr}");
+        s.keys(&["q"]);
+        assert!(s.wait_exit().contains("radd-exit=0"));
+    }
+}
+
+#[test]
+#[ignore = "needs tmux"]
+fn the_problems_view_lists_damaged_input_and_the_header_keeps_its_count() {
+    if !have_tmux() {
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let mut data = std::fs::read(&fixture).expect("fixture");
+    // Three stretches of junk in the middle of the log: skipped bytes, read around.
+    for k in 1..=3 {
+        let at = data.len() * k / 4;
+        for b in &mut data[at..at + 300] {
+            *b = 0xA5;
+        }
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("damaged.tlog");
+    std::fs::write(&path, &data).expect("write");
+    let s = Session::start_sized(
+        "problems",
+        &shell(&format!("view {}", path.display())),
+        80,
+        24,
+    );
+    let scr = s.wait_for("the log to load", |s| s.contains("end of log"));
+    let first = scr.lines().next().unwrap_or_default().to_string();
+    assert!(
+        first.contains(" problems (P)") || first.contains(" problem (P)"),
+        "the count is not cut off at 80 columns: {first}"
+    );
+    s.keys(&["P"]);
+    let scr = s.wait_for("the problems view", |scr| {
+        scr.contains(" problems ") && scr.contains("input")
+    });
+    assert!(scr.contains("skipped"), "{scr}");
+    s.keys(&["q"]);
+    let scr = s.wait_for("q to close it", |scr| !scr.contains("input   "));
+    assert!(!scr.contains("radd-exit="), "{scr}");
+    s.keys(&["q"]);
+    assert!(s.wait_exit().contains("radd-exit=0"));
+}
+
+#[test]
+#[ignore = "needs tmux"]
+fn after_freezing_g_goes_to_the_newest_row_and_follows() {
+    if !have_tmux() {
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let data = std::fs::read(&fixture).expect("fixture");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("growing.tlog");
+    let half = data.len() / 2;
+    std::fs::write(&path, &data[..half]).expect("write");
+    let s = Session::start_sized(
+        "freeze",
+        &shell(&format!("tail {}", path.display())),
+        80,
+        24,
+    );
+    s.wait_for("first rows", |s| {
+        header_rows(s).is_some_and(|n| n > 0) && s.contains("following")
+    });
+    s.keys(&["f"]);
+    let frozen = s.wait_for("the freeze", |s| s.contains("FROZEN"));
+    let held = selected_line(&frozen).to_string();
+    {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .expect("append");
+        f.write_all(&data[half..]).expect("append");
+    }
+    let scr = s.wait_for("rows behind the freeze", |s| {
+        s.contains("FROZEN +") && !s.contains("FROZEN +0 ")
+    });
+    assert_eq!(selected_line(&scr), held, "the frozen view holds");
+    let last = fmt_t(common::rows_of(&fixture).last().expect("rows").t);
+    s.wait_for("every row read", |s| {
+        header_rows(s) == Some(common::rows_of(&fixture).len() as u64)
+    });
+    s.keys(&["G"]);
+    let scr = s.wait_for(&format!("G to go to the newest row, {last}"), |s| {
+        s.lines()
+            .find(|l| l.starts_with('▶'))
+            .is_some_and(|l| l.contains(&last))
+    });
+    assert!(
+        scr.contains("following") && !scr.contains("FROZEN"),
+        "{scr}"
+    );
+    s.keys(&["q"]);
+    assert!(s.wait_exit().contains("radd-exit=0"));
 }

@@ -1,0 +1,146 @@
+//! The screen's slider and `radd check --threshold` agree at every step: a flight loaded
+//! as `radd view` loads it (the same stream, judge and feed), its threshold moved by
+//! the slider's keys over every step of the slider, shows the number of alerts `check` raises
+//! on that flight with that threshold — the silence alert of a vehicle that went quiet
+//! included.
+
+use std::path::Path;
+
+use radd_core::StopToken;
+use radd_core::judge::engine::{EngineConfig, Judge};
+use radd_core::judge::window::default_window;
+use radd_core::source::OpenOptions;
+use radd_core::stream::RowStream;
+use radd_core::telemetry::AssemblerConfig;
+use radd_tui::app::{THRESHOLD_STEPS, step_of_threshold, threshold_at_step};
+use radd_tui::keymap::Action;
+use radd_tui::{App, Mode, Options, Theme};
+
+use crate::common;
+use crate::support::{generate, path_str};
+
+/// The flight on the screen, as `radd view FLIGHT [--model MODEL]` has it once loaded.
+fn viewed(flight: &Path, model: Option<&Path>) -> App {
+    let judge = Judge::new(&EngineConfig {
+        rules: Vec::new(),
+        model: model.map(Path::to_path_buf),
+        profile: None,
+        window: default_window(),
+    })
+    .unwrap();
+    let stream = RowStream::open(
+        path_str(flight),
+        &OpenOptions::default(),
+        AssemblerConfig::default(),
+    )
+    .unwrap();
+    let feed = radd_tui::judge_source(stream, StopToken::new(), judge);
+    let mut app = App::new(Options {
+        mode: Mode::Review,
+        source: path_str(flight).into(),
+        window: default_window(),
+        theme: Theme::builtin("dark").unwrap(),
+        no_color: true,
+        history: usize::MAX,
+        link: None,
+        bell: false,
+    });
+    for f in feed {
+        app.push(f);
+    }
+    app.refresh();
+    app
+}
+
+/// Alerts `radd check FLIGHT --threshold T` raises.
+fn check_alerts(flight: &Path, model: Option<&Path>, threshold: &str) -> usize {
+    let mut cmd = crate::radd();
+    cmd.args([
+        "check",
+        path_str(flight),
+        "--format",
+        "jsonl",
+        "--alerts-only",
+    ])
+    .args(["--threshold", threshold]);
+    if let Some(m) = model {
+        cmd.arg("--model").arg(m);
+    }
+    let out = cmd.output().unwrap();
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "check --threshold {threshold}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|l| l["type"] == "alert" && l["state"] == "raised")
+        .count()
+}
+
+/// Down from the default to the lowest step, then up to the highest: every step is
+/// reached by the keys, most of them from both sides.
+fn slider_agrees_with_check(flight: &Path, model: Option<&Path>) {
+    let want: Vec<usize> = (0..=THRESHOLD_STEPS)
+        .map(|k| match k {
+            0 => 0,
+            k => check_alerts(flight, model, &format!("{:.2}", threshold_at_step(k))),
+        })
+        .collect();
+    let mut app = viewed(flight, model);
+    let name = flight.file_name().unwrap().to_string_lossy().into_owned();
+    let mut seen = |app: &App| {
+        let t = app.window().threshold;
+        let k = step_of_threshold(t) as usize;
+        let text = format!("{t:.2}");
+        assert_eq!(
+            t,
+            text.parse::<f64>().unwrap(),
+            "{name}: {t} is off the grid"
+        );
+        assert_eq!(
+            app.alerts().len(),
+            want[k],
+            "{name}: the screen at {text} and `check --threshold {text}`"
+        );
+        k
+    };
+    assert_eq!(seen(&app), 12, "the default, 0.60");
+    while seen(&app) > 1 {
+        app.act(Action::LowerThreshold);
+    }
+    while seen(&app) < THRESHOLD_STEPS as usize {
+        app.act(Action::RaiseThreshold);
+    }
+    assert!(
+        want.iter().any(|&n| n > 0),
+        "{name}: some step raises an alert: {want:?}"
+    );
+}
+
+#[test]
+fn every_slider_step_counts_the_alerts_check_raises_on_the_crash() {
+    let model = common::builtin_model();
+    slider_agrees_with_check(
+        &common::fixtures().join("sitl/motor_failure_crash_01.tlog"),
+        Some(&model),
+    );
+}
+
+#[test]
+fn every_slider_step_counts_the_alerts_check_raises_in_strong_wind() {
+    slider_agrees_with_check(&common::fixtures().join("sitl/wind_strong_01.tlog"), None);
+}
+
+#[test]
+#[ignore = "needs pymavlink"]
+fn every_slider_step_counts_the_silence_of_a_vehicle_gone_quiet() {
+    let dir = tempfile::tempdir().unwrap();
+    // normal_01 with the vehicle's frames gone from 60 to 100 s: a telemetry loss.
+    let Some(log) = generate(dir.path(), "silent.tlog", "silent-vehicle", &[]) else {
+        return;
+    };
+    slider_agrees_with_check(&log, Some(&common::builtin_model()));
+}
