@@ -91,7 +91,7 @@ fn slider_agrees_with_check(flight: &Path, model: Option<&Path>) {
         .collect();
     let mut app = viewed(flight, model);
     let name = flight.file_name().unwrap().to_string_lossy().into_owned();
-    let mut seen = |app: &App| {
+    let seen = |app: &App| {
         let t = app.window().threshold;
         let k = step_of_threshold(t) as usize;
         let text = format!("{t:.2}");
@@ -131,7 +131,10 @@ fn every_slider_step_counts_the_alerts_check_raises_on_the_crash() {
 
 #[test]
 fn every_slider_step_counts_the_alerts_check_raises_in_strong_wind() {
-    slider_agrees_with_check(&common::fixtures().join("sitl/wind_strong_01.tlog"), None);
+    slider_agrees_with_check(
+        &common::fixtures().join("sitl/wind_strong_01.tlog"),
+        Some(&common::builtin_model()),
+    );
 }
 
 #[test]

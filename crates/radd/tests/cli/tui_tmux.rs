@@ -27,14 +27,24 @@ impl Session {
     fn start_sized(tag: &str, command: &str, width: u16, height: u16) -> Session {
         let name = format!("radd-test-{}-{tag}", std::process::id());
         let (w, h) = (width.to_string(), height.to_string());
-        let st = Command::new("tmux")
-            .args(["new-session", "-d", "-x", &w, "-y", &h, "-s", &name])
-            .arg(command)
-            .env_remove("NO_COLOR")
-            .env_remove("RADD_THEME")
-            .status()
-            .expect("tmux runs");
-        assert!(st.success(), "tmux new-session");
+        // A session ending as the last one stops the tmux server, and a session being
+        // made at that moment fails ("server exited unexpectedly"): try again.
+        let mut ok = false;
+        for _ in 0..3 {
+            let st = Command::new("tmux")
+                .args(["new-session", "-d", "-x", &w, "-y", &h, "-s", &name])
+                .arg(command)
+                .env_remove("NO_COLOR")
+                .env_remove("RADD_THEME")
+                .status()
+                .expect("tmux runs");
+            ok = st.success();
+            if ok {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(300));
+        }
+        assert!(ok, "tmux new-session");
         Session { name }
     }
 
@@ -686,7 +696,11 @@ fn filters_show_only_their_rows_in_the_header_and_x_clears_them() {
         }
         s.keys(&["x"]);
         let scr = s.wait_for("x to clear the filter", |scr| !scr.contains("FILTER"));
-        assert!(table(&scr).iter().any(|l| l.contains("· normal")), "{scr}");
+        assert!(scr.contains("filter cleared"), "{scr}");
+        s.keys(&["g"]);
+        s.wait_for("every row again, normal ones too", |scr| {
+            table(scr).iter().any(|l| l.contains("· normal"))
+        });
         s.keys(&["q"]);
         assert!(s.wait_exit().contains("radd-exit=0"));
     }
@@ -770,15 +784,19 @@ fn after_freezing_g_goes_to_the_newest_row_and_follows() {
         s.contains("FROZEN +") && !s.contains("FROZEN +0 ")
     });
     assert_eq!(selected_line(&scr), held, "the frozen view holds");
-    let last = fmt_t(common::rows_of(&fixture).last().expect("rows").t);
+    // A followed log's last row waits for more data, so the newest row is the one
+    // before it.
+    let rows = common::rows_of(&fixture);
+    let n = rows.len() - 1;
+    let newest = fmt_t(rows[n - 1].t);
     s.wait_for("every row read", |s| {
-        header_rows(s) == Some(common::rows_of(&fixture).len() as u64)
+        header_rows(s).is_some_and(|r| r >= n as u64)
     });
     s.keys(&["G"]);
-    let scr = s.wait_for(&format!("G to go to the newest row, {last}"), |s| {
+    let scr = s.wait_for(&format!("G to go to the newest row, {newest}"), |s| {
         s.lines()
             .find(|l| l.starts_with('▶'))
-            .is_some_and(|l| l.contains(&last))
+            .is_some_and(|l| l.contains(&newest))
     });
     assert!(
         scr.contains("following") && !scr.contains("FROZEN"),
