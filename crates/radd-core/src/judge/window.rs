@@ -53,6 +53,15 @@ pub fn default_window() -> WindowConfig {
     }
 }
 
+/// The window every command starts with at `rate_hz` rows a second: the default
+/// length ([`WindowLength::Default`]) at that rate.
+pub fn default_window_at(rate_hz: f64) -> WindowConfig {
+    WindowConfig {
+        length: WindowLength::Default.rows_at(rate_hz),
+        ..default_window()
+    }
+}
+
 /// Longest window in rows.
 pub const MAX_WINDOW: usize = 10_000;
 
