@@ -78,15 +78,8 @@ fn defaults_are_quiet_on_every_frame_and_alert_within_2_s() {
             }
         }
     }
-    assert_eq!(
-        times.len(),
-        5,
-        "crash, quad baro, hexa motor, hexa baro, 4S sag"
-    );
-    assert!(
-        median(times.clone()) <= 1.5,
-        "median time to alert: {times:?}"
-    );
+    assert_eq!(times.len(), 5, "crash, quad baro, hexa motor, hexa baro, 4S sag");
+    assert!(median(times.clone()) <= 1.5, "median time to alert: {times:?}");
     assert_eq!(
         normals, 29,
         "21 normal flights of the SITL quads, 8 of other frames"
