@@ -31,12 +31,10 @@ pub fn silence_reason(message: &str) -> String {
     format!("silence.{message}")
 }
 
-/// Fewest rows of the default window, and the whole of it at one row a second (the
-/// paper's CSV). Chosen with `radd eval` on the fixture flights at 1 row/s
-/// (docs/guide/eval.md, "Choosing the window"): with 3 of 5 rows, every fault but the
+/// Default window length in rows (5 s at the default 1 Hz). Chosen with `radd eval` on the
+/// fixture flights (docs/guide/eval.md, "Choosing the window"): with 3 of 5 rows, every fault but the
 /// moderate wind alerts within 5 s and no normal flight alerts; thresholds 0.5–0.8 do as
-/// well, so 0.6 sits in the middle of the safe range rather than at its edge. At the
-/// judging rate (5 rows/s) the window is [`DEFAULT_WINDOW_S`], chosen the same way.
+/// well, so 0.6 sits in the middle of the safe range rather than at its edge.
 pub const DEFAULT_WINDOW: usize = 5;
 /// Default share of anomalous rows in the window that raises an alert (see [`DEFAULT_WINDOW`]).
 pub const DEFAULT_THRESHOLD: f64 = 0.6;
@@ -53,30 +51,14 @@ pub fn default_window() -> WindowConfig {
     }
 }
 
-/// The window every command starts with at `rate_hz` rows a second: the default
-/// length ([`WindowLength::Default`]) at that rate.
-pub fn default_window_at(rate_hz: f64) -> WindowConfig {
-    WindowConfig {
-        length: WindowLength::Default.rows_at(rate_hz),
-        ..default_window()
-    }
-}
-
 /// Longest window in rows.
 pub const MAX_WINDOW: usize = 10_000;
-
-/// The default window in seconds ([`WindowLength::Default`]).
-pub const DEFAULT_WINDOW_S: f64 = 2.0;
 
 /// A window's length as given: in rows, or in seconds (the same time at any row rate).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WindowLength {
     Rows(usize),
     Seconds(f64),
-    /// [`DEFAULT_WINDOW_S`], but never fewer than [`DEFAULT_WINDOW`] rows: at the
-    /// paper's one row a second a share of two rows would be all or nothing, so there it
-    /// stays the 5 rows it was chosen as.
-    Default,
 }
 
 impl WindowLength {
@@ -99,11 +81,9 @@ impl WindowLength {
 
     /// Rows at `rate_hz` rows per second: at least one.
     pub fn rows_at(self, rate_hz: f64) -> usize {
-        let seconds = |s: f64| ((s * rate_hz).round() as usize).max(1);
         match self {
             WindowLength::Rows(n) => n,
-            WindowLength::Seconds(s) => seconds(s),
-            WindowLength::Default => seconds(DEFAULT_WINDOW_S).max(DEFAULT_WINDOW),
+            WindowLength::Seconds(s) => ((s * rate_hz).round() as usize).max(1),
         }
     }
 }
@@ -113,7 +93,6 @@ impl std::fmt::Display for WindowLength {
         match self {
             WindowLength::Rows(n) => write!(f, "{n}"),
             WindowLength::Seconds(s) => write!(f, "{s}s"),
-            WindowLength::Default => write!(f, "{DEFAULT_WINDOW_S}s"),
         }
     }
 }
@@ -722,9 +701,6 @@ mod tests {
         assert!(WindowLength::parse("-1s").is_err());
         assert!(WindowLength::parse("2 rows").is_err());
         assert_eq!(WindowLength::Rows(5).rows_at(5.0), 5);
-        // The default is 2 s, and at least 5 rows (at one row a second, 5 s).
-        assert_eq!(WindowLength::Default.rows_at(5.0), 10);
-        assert_eq!(WindowLength::Default.rows_at(1.0), 5);
     }
 
     #[test]

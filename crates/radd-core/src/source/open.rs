@@ -38,30 +38,6 @@ pub enum OpenError {
     Format { path: PathBuf, what: String },
 }
 
-/// Rows per second radd judges at unless told otherwise: short enough that a fault shows
-/// within a second, long enough to average the 10 Hz streams into steady values
-/// (docs/guide/eval.md, "Faster").
-pub const JUDGING_RATE_HZ: f64 = 5.0;
-/// Rows per second for the paper's CSV: its own one row a second.
-pub const CSV_RATE_HZ: f64 = 1.0;
-
-/// The rate a source is judged at by default: [`CSV_RATE_HZ`] for a CSV file, else
-/// [`JUDGING_RATE_HZ`] (logs, links, and what cannot be looked at first, such as stdin).
-pub fn default_rate_hz(spec: &str) -> f64 {
-    let path = Path::new(spec);
-    if spec == "-" || !path.is_file() {
-        return JUDGING_RATE_HZ;
-    }
-    let mut head = [0u8; 4096];
-    let n = std::fs::File::open(path)
-        .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
-        .unwrap_or(0);
-    match sniff(&head[..n]) {
-        Some(FileKind::Csv) => CSV_RATE_HZ,
-        _ => JUDGING_RATE_HZ,
-    }
-}
-
 /// Looks at a file's first bytes and says which reader understands it.
 pub fn sniff(head: &[u8]) -> Option<FileKind> {
     if head.len() >= 3 && head[0] == 0xA3 && head[1] == 0x95 {

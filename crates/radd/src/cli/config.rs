@@ -139,14 +139,14 @@ pub fn apply_watch_config(args: &mut WatchArgs, m: &clap::ArgMatches) -> anyhow:
         }
         None => None,
     };
-    take!("window", args.judge.window, window.map(Some));
+    take!("window", args.judge.window, window);
     take!("threshold", args.judge.threshold, cfg.threshold);
     take!("hysteresis", args.judge.hysteresis, cfg.hysteresis);
     take!("no_request", args.src.no_request, cfg.no_request);
     let rate = cfg
         .rate
         .map(|r| parse::rate(&r.to_string()).map_err(|e| bad("rate", e)));
-    take!("rate", args.src.rate, rate.transpose()?.map(Some));
+    take!("rate", args.src.rate, rate.transpose()?);
     let reconnect = cfg
         .reconnect_for
         .map(|r| parse::reconnect_for(&r.as_arg()).map_err(|e| bad("reconnect_for", e)));

@@ -185,9 +185,9 @@ pub struct SourceArgs {
     /// A log file (.tlog, DataFlash .bin, CSV; `-` for stdin, or a pipe) or a link:
     /// tcp:HOST:PORT, tcpin:ADDR:PORT, udpin:ADDR:PORT, udpout:ADDR:PORT, serial:DEV:BAUD.
     pub source: String,
-    /// Rows per second. Default: 5, and 1 for a CSV file (the paper's one row a second).
-    #[arg(long, value_parser = parse::rate)]
-    pub rate: Option<f64>,
+    /// Rows per second.
+    #[arg(long, default_value_t = 1.0, value_parser = parse::rate)]
+    pub rate: f64,
     /// Keep reading a log file that is still being written.
     #[arg(long)]
     pub follow: bool,
@@ -235,9 +235,8 @@ pub struct JudgeArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "model")]
     pub profile: Option<PathBuf>,
     /// Window length: rows (`5`), or seconds (`2s`: the same time at any --rate).
-    /// Default: 2 s, and never fewer than 5 rows (5 s at the CSV's one row a second).
-    #[arg(long, value_parser = WindowLength::parse)]
-    pub window: Option<WindowLength>,
+    #[arg(long, default_value_t = WindowLength::Rows(window::DEFAULT_WINDOW), value_parser = WindowLength::parse)]
+    pub window: WindowLength,
     /// Share of anomalous rows in the window that raises an alert.
     #[arg(long, default_value_t = window::DEFAULT_THRESHOLD)]
     pub threshold: f64,
@@ -276,9 +275,9 @@ pub struct EvalArgs {
     pub manifest: PathBuf,
     #[command(flatten)]
     pub judge: JudgeArgs,
-    /// Rows per second. Default: 5, and 1 when the manifest's first flight is a CSV file.
-    #[arg(long, value_parser = parse::rate)]
-    pub rate: Option<f64>,
+    /// Rows per second.
+    #[arg(long, default_value_t = 1.0, value_parser = parse::rate)]
+    pub rate: f64,
     #[arg(long, value_enum, default_value_t = EvalFormat::Table)]
     pub format: EvalFormat,
 }
@@ -295,10 +294,9 @@ pub struct TuiArgs {
     /// one it was learnt on.
     #[arg(long, value_name = "FILE", conflicts_with = "model")]
     pub profile: Option<PathBuf>,
-    /// Window length: rows (`10`) or seconds (`2s`); keys `<` `>` change it by a row.
-    /// Default: 2 s, and never fewer than 5 rows.
-    #[arg(long, value_parser = WindowLength::parse)]
-    pub window: Option<WindowLength>,
+    /// Window length in rows (keys `<` `>` change it).
+    #[arg(long, default_value_t = window::DEFAULT_WINDOW)]
+    pub window: usize,
     /// Share of anomalous rows in the window that raises an alert (keys `[` `]`).
     #[arg(long, default_value_t = window::DEFAULT_THRESHOLD)]
     pub threshold: f64,
@@ -325,7 +323,7 @@ pub struct ViewArgs {
 #[derive(clap::Args)]
 pub struct DemoArgs {
     /// Rows per second.
-    #[arg(long, default_value_t = radd_core::source::open::JUDGING_RATE_HZ, value_parser = parse::rate)]
+    #[arg(long, default_value_t = 1.0, value_parser = parse::rate)]
     pub rate: f64,
     #[command(flatten)]
     pub tui: TuiArgs,
@@ -378,15 +376,6 @@ pub enum RowsFormat {
     Jsonl,
 }
 
-impl SourceArgs {
-    /// Rows per second: as given, else the source's default
-    /// ([`radd_core::source::open::default_rate_hz`]).
-    pub fn rate_hz(&self) -> f64 {
-        self.rate
-            .unwrap_or_else(|| radd_core::source::open::default_rate_hz(&self.source))
-    }
-}
-
 impl JudgeArgs {
     /// The window in rows at `rate_hz` rows per second.
     ///
@@ -394,9 +383,7 @@ impl JudgeArgs {
     /// The window settings are out of range.
     pub fn engine_config(&self, rate_hz: f64) -> Result<EngineConfig, WindowError> {
         let window = WindowConfig::new(
-            self.window
-                .unwrap_or(WindowLength::Default)
-                .rows_at(rate_hz),
+            self.window.rows_at(rate_hz),
             self.threshold,
             self.hysteresis,
         )?;

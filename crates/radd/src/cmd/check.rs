@@ -14,7 +14,7 @@ use crate::report::Sink;
 /// # Errors
 /// The engine or the source cannot be opened, or stdout cannot be written.
 pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
-    let cfg = args.judge.engine_config(args.src.rate_hz())?;
+    let cfg = args.judge.engine_config(args.src.rate)?;
     let mut engine = Engine::new(&cfg)?;
     let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
     let out = BufWriter::new(io::stdout().lock());

@@ -6,26 +6,24 @@ use radd_core::eval;
 use radd_core::judge::engine::{Judge, judge_file};
 
 use super::outcome::Outcome;
-use radd_core::source::open::{JUDGING_RATE_HZ, default_rate_hz};
-
 use crate::cli::{EvalArgs, EvalFormat};
 
 /// # Errors
 /// Bad window settings, a manifest that cannot be used, a flight that cannot be judged,
 /// or stdout cannot be written.
 pub fn run(args: &EvalArgs) -> anyhow::Result<Outcome> {
+    let cfg = args.judge.engine_config(args.rate)?;
     let (manifest, base) = eval::load_manifest(&args.manifest)?;
-    let rate = args.rate.unwrap_or_else(|| {
-        manifest.flights.first().map_or(JUDGING_RATE_HZ, |f| {
-            default_rate_hz(&base.join(&f.file).to_string_lossy())
-        })
-    });
-    let cfg = args.judge.engine_config(rate)?;
     // The variants "each model alone" are the detectors of the model that judges.
     let models = Judge::new(&cfg)?.model_names();
-    let report = eval::evaluate(&manifest, &base, cfg.window, 1.0 / rate, &models, |path| {
-        judge_file(path, &cfg, rate, |p| eprintln!("radd: {p}"))
-    })?;
+    let report = eval::evaluate(
+        &manifest,
+        &base,
+        cfg.window,
+        1.0 / args.rate,
+        &models,
+        |path| judge_file(path, &cfg, args.rate, |p| eprintln!("radd: {p}")),
+    )?;
     let mut out = io::stdout().lock();
     match args.format {
         EvalFormat::Table => write!(out, "{}", eval::render_table(&report))?,

@@ -49,7 +49,7 @@ pub fn open_stream(
         &src.source,
         &opts,
         AssemblerConfig {
-            rate_hz: src.rate_hz(),
+            rate_hz: src.rate,
             silence_s: src.silence,
             vehicle_sysid: src.vehicle_sysid,
         },

@@ -7,7 +7,7 @@ use radd_core::StopToken;
 use radd_core::judge::engine::{EngineConfig, Judge};
 use radd_core::judge::ensemble::Model;
 use radd_core::judge::rules::RuleSet;
-use radd_core::judge::window::{self, WindowConfig, WindowLength};
+use radd_core::judge::window::{self, WindowConfig};
 use radd_core::source::live::{self, LinkHandle};
 use radd_core::stream::RowStream;
 use radd_core::telemetry::AssemblerConfig;
@@ -32,8 +32,7 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
         Mode::Review => Some(DEFAULT_GIVE_UP),
     };
     let stream = open_stream(&args.src, stop, give_up)?;
-    let rate = args.src.rate_hz();
-    let options = tui_options(mode, stream.describe(), stream.link(), &args.tui, rate)?;
+    let options = tui_options(mode, stream.describe(), stream.link(), &args.tui)?;
     let feed = radd_tui::judge_source(stream, stop.clone(), judge);
     radd_tui::run(options, &feed, stop)?;
     Ok(Outcome::Fine)
@@ -52,7 +51,7 @@ pub fn demo(args: &DemoArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
             ..AssemblerConfig::default()
         },
     );
-    let options = tui_options(Mode::Review, stream.describe(), None, &args.tui, args.rate)?;
+    let options = tui_options(Mode::Review, stream.describe(), None, &args.tui)?;
     let feed = radd_tui::judge_source(stream, stop.clone(), judge);
     radd_tui::run(options, &feed, stop)?;
     Ok(Outcome::Fine)
@@ -85,7 +84,6 @@ fn tui_options(
     source: String,
     link: Option<LinkHandle>,
     args: &TuiArgs,
-    rate_hz: f64,
 ) -> anyhow::Result<Options> {
     if !io::stdout().is_terminal() {
         anyhow::bail!(
@@ -95,11 +93,7 @@ fn tui_options(
     if args.history == 0 {
         anyhow::bail!("--history must keep at least one row");
     }
-    let length = args
-        .window
-        .unwrap_or(WindowLength::Default)
-        .rows_at(rate_hz);
-    let window = WindowConfig::new(length, args.threshold, window::DEFAULT_HYSTERESIS)?;
+    let window = WindowConfig::new(args.window, args.threshold, window::DEFAULT_HYSTERESIS)?;
     let theme = theme::configured(args.theme.as_deref())?;
     Ok(Options {
         mode,

@@ -28,7 +28,7 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
         t.is_finite() && t > 0.0 && t <= 86_400.0,
         "--on-alert-timeout must be above 0 and at most 86400 seconds, not {t}"
     );
-    let cfg = args.judge.engine_config(args.src.rate_hz())?;
+    let cfg = args.judge.engine_config(args.src.rate)?;
     let mut engine = Engine::new(&cfg)?;
     // Opened before the link: a bad path is refused before anything is awaited.
     let alerts_log = args
