@@ -208,6 +208,11 @@ fn live_silence_reaches_every_notifier_while_other_heartbeats_flow() {
         ],
         &peer_log,
     );
+    // radd gives a link up after --reconnect-for 1 s: it starts once the peer listens
+    // (loading the log in Python takes seconds on a loaded machine).
+    wait_until(Duration::from_secs(60), "the peer listening", || {
+        std::fs::read_to_string(&peer_log).is_ok_and(|l| l.contains("peers: serving"))
+    });
     let alerts_log = dir.path().join("alerts.jsonl");
     let hook = dir.path().join("hook.jsonl");
     let err = dir.path().join("radd.err");
@@ -221,6 +226,8 @@ fn live_silence_reaches_every_notifier_while_other_heartbeats_flow() {
             .arg(format!("cat >> {}", hook.display()))
             .stderr(std::fs::File::create(&err).unwrap()),
     );
+    // The clock starts when the peer serves radd: loading the log in Python can take
+    // seconds on a loaded machine, and is not what is measured.
     // Raised before the peer has sent its last frame (the ground station's heartbeats are
     // still coming): a silent vehicle is noticed by time, not by the traffic.
     wait_until(Duration::from_secs(20), "the silence alert", || {
