@@ -76,16 +76,19 @@ impl Decision {
         self.cell.anomalous()
     }
 
+    /// The names of the models that voted anomaly, in vote order.
+    pub fn anomalous_models(&self) -> impl Iterator<Item = &str> {
+        self.votes
+            .iter()
+            .filter(|v| v.anomalous)
+            .map(|v| v.model.as_str())
+    }
+
     /// Rule ids and the names of models that voted anomaly: what an alert reports.
     pub fn reasons(&self) -> Vec<&str> {
         let mut r: Vec<&str> = self.violations.iter().map(|v| v.rule.as_str()).collect();
         if self.ensemble_anomalous {
-            r.extend(
-                self.votes
-                    .iter()
-                    .filter(|v| v.anomalous)
-                    .map(|v| v.model.as_str()),
-            );
+            r.extend(self.anomalous_models());
         }
         r
     }

@@ -186,12 +186,7 @@ pub fn findings(j: &Judged) -> Vec<Finding> {
     let d = &j.decision;
     let mut out: Vec<Finding> = d.violations.iter().map(|v| finding_of(v, &j.row)).collect();
     if d.ensemble_anomalous {
-        let models: Vec<&str> = d
-            .votes
-            .iter()
-            .filter(|v| v.anomalous)
-            .map(|v| v.model.as_str())
-            .collect();
+        let models: Vec<&str> = d.anomalous_models().collect();
         out.push(Finding {
             component: Component::Ensemble,
             severity: Severity::Warning,

@@ -13,12 +13,7 @@ pub fn judged_line(j: &Judged) -> String {
         .map(|v| format!("{}: {}", v.rule, v.text))
         .collect();
     if d.ensemble_anomalous {
-        let models: Vec<&str> = d
-            .votes
-            .iter()
-            .filter(|v| v.anomalous)
-            .map(|v| v.model.as_str())
-            .collect();
+        let models: Vec<&str> = d.anomalous_models().collect();
         why.push(format!("ensemble: {}", models.join(", ")));
     }
     // With no ensemble, or the profile's set aside, every row would say so (stderr says it
