@@ -12,9 +12,9 @@ use radd_core::judge::matrix::Cell;
 use radd_core::telemetry::Field;
 use radd_core::text::sanitize;
 
-use super::details::{cell_sentence, severity_name, wrap};
+use super::details::{row_head, severity_name, wrap};
 use crate::app::App;
-use crate::format::{fmt_t, short, symbol};
+use crate::format::{fmt_t, short};
 use crate::theme::Theme;
 
 /// How far either side of the row the describe view looks for autopilot messages.
@@ -96,25 +96,13 @@ pub(super) fn describe_lines(app: &App, theme: &Theme, width: u16) -> Vec<Line<'
     let text_width = width.saturating_sub(6) as usize;
     let mut out: Vec<Line<'static>> = Vec::new();
 
+    let [phase, mode, outcome] = row_head(j, theme);
     out.push(Line::from(vec![
         Span::styled(format!("row {} ", fmt_t(j.row.t)), bold),
-        Span::styled(format!(" {} ", j.row.phase.name()), theme.band(j.row.phase)),
-        Span::styled(
-            format!(
-                " {}{}  ",
-                j.row.mode.as_deref().map_or_else(|| "-".into(), sanitize),
-                match j.row.armed {
-                    Some(true) => " armed",
-                    Some(false) => " disarmed",
-                    None => "",
-                }
-            ),
-            base,
-        ),
-        Span::styled(
-            format!("{} {}", symbol(d.cell), cell_sentence(d.cell)),
-            theme.outcome(d.cell).add_modifier(Modifier::BOLD),
-        ),
+        phase,
+        mode,
+        Span::styled(" ", base),
+        outcome,
     ]));
     out.push(Line::styled(
         format!(

@@ -7,7 +7,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Paragraph, Widget};
 
 use radd_core::judge::engine::NO_ENSEMBLE;
-use radd_core::judge::matrix::Cell;
+use radd_core::judge::matrix::{Cell, Judged};
 use radd_core::text::sanitize;
 
 use crate::app::App;
@@ -91,25 +91,7 @@ fn lines(app: &App, theme: &Theme, width: u16, wide: bool) -> Vec<Line<'static>>
     let mut lines: Vec<Line<'static>> = Vec::new();
 
     // What the row is and where the matrix put it.
-    let mut head = vec![
-        Span::styled(format!(" {} ", j.row.phase.name()), theme.band(j.row.phase)),
-        Span::styled(
-            format!(
-                " {}{} ",
-                j.row.mode.as_deref().map_or_else(|| "-".into(), sanitize),
-                match j.row.armed {
-                    Some(true) => " armed",
-                    Some(false) => " disarmed",
-                    None => "",
-                }
-            ),
-            base,
-        ),
-        Span::styled(
-            format!("{} {}", symbol(d.cell), cell_sentence(d.cell)),
-            theme.outcome(d.cell).add_modifier(Modifier::BOLD),
-        ),
-    ];
+    let mut head = row_head(j, theme).to_vec();
     if let Some(k) = app.alert_at(app.selected()) {
         head.push(Span::styled(format!("  ▲ alert {}", k + 1), theme.alert()));
     }
@@ -370,6 +352,31 @@ pub(super) fn wrap(text: &str, width: usize) -> Vec<String> {
 }
 
 /// Two significant digits: 93, 8.7, 0.31, 1.2e6.
+/// What a row is and where the matrix put it: its phase band, its mode and armed state,
+/// and its outcome — the head of the details pane and of the describe view.
+pub(super) fn row_head(j: &Judged, theme: &Theme) -> [Span<'static>; 3] {
+    let d = &j.decision;
+    [
+        Span::styled(format!(" {} ", j.row.phase.name()), theme.band(j.row.phase)),
+        Span::styled(
+            format!(
+                " {}{} ",
+                j.row.mode.as_deref().map_or_else(|| "-".into(), sanitize),
+                match j.row.armed {
+                    Some(true) => " armed",
+                    Some(false) => " disarmed",
+                    None => "",
+                }
+            ),
+            theme.base(),
+        ),
+        Span::styled(
+            format!("{} {}", symbol(d.cell), cell_sentence(d.cell)),
+            theme.outcome(d.cell).add_modifier(Modifier::BOLD),
+        ),
+    ]
+}
+
 fn sig2(v: f64) -> String {
     let a = v.abs();
     if !v.is_finite() {
