@@ -1,6 +1,6 @@
 //! How a command ended, and the one mapping of that to the process's exit code.
 
-use std::io;
+use std::io::{self, Write};
 use std::process::ExitCode;
 
 use radd_core::text::sanitize_lines;
@@ -33,7 +33,8 @@ pub fn exit_code(result: anyhow::Result<Outcome>) -> ExitCode {
                     return ExitCode::SUCCESS;
                 }
             }
-            eprintln!("radd: {}", sanitize_lines(&format!("{e:#}")));
+            // Not eprintln!: it panics when stderr is gone (a terminal that hung up).
+            let _ = writeln!(io::stderr(), "radd: {}", sanitize_lines(&format!("{e:#}")));
             ExitCode::from(EXIT_ERROR)
         }
     }

@@ -805,3 +805,30 @@ fn after_freezing_g_goes_to_the_newest_row_and_follows() {
     s.keys(&["q"]);
     assert!(s.wait_exit().contains("radd-exit=0"));
 }
+
+#[test]
+#[ignore = "needs tmux"]
+fn killing_the_pane_ends_tail() {
+    if !have_tmux() {
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let s = Session::start_sized(
+        "hangup",
+        &format!("{} tail {}", env!("CARGO_BIN_EXE_radd"), fixture.display()),
+        80,
+        24,
+    );
+    s.wait_for("rows", |screen| header_rows(screen).is_some_and(|n| n > 0));
+    let pid = s.display("#{pane_pid}");
+    drop(s);
+    // SIGHUP and a hung-up terminal at once, as when an SSH session drops.
+    let t0 = Instant::now();
+    while std::path::Path::new(&format!("/proc/{pid}")).exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "radd tail (pid {pid}) still runs 10 s after its pane was killed"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
