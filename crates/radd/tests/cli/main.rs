@@ -11,6 +11,7 @@ mod clocks;
 mod dataflash_bad;
 mod docs;
 mod ensemble_cli;
+mod golden;
 mod hangup;
 mod holes;
 mod ingest_bad_input;
