@@ -149,7 +149,9 @@ impl<R: Read> CsvReader<R> {
         let dropped = Arc::new(Mutex::new(Vec::new()));
         let mut reader = csv::ReaderBuilder::new()
             .flexible(true)
-            .trim(csv::Trim::All)
+            // Fields are trimmed where they are parsed; trimming them here too costs
+            // a pass over every record.
+            .trim(csv::Trim::Headers)
             .buffer_capacity(64 * 1024)
             .from_reader(BoundedLines {
                 inner: BufReader::with_capacity(64 * 1024, input),
@@ -268,7 +270,10 @@ impl<R: Read> CsvReader<R> {
             let Some(col) = self.columns.get(i) else {
                 break;
             };
-            let text = String::from_utf8_lossy(raw);
+            let text = match std::str::from_utf8(raw) {
+                Ok(valid) => std::borrow::Cow::Borrowed(valid),
+                Err(_) => String::from_utf8_lossy(raw),
+            };
             let text = text.trim();
             if text.is_empty() {
                 continue;

@@ -10,24 +10,44 @@ use super::stream::{DEFAULT_GIVE_UP, is_live, open_stream, report_note, summary}
 use crate::cli::{RowsArgs, RowsFormat};
 use crate::report::{csv, json};
 
+enum RowsOut<W: Write> {
+    Csv(Box<csv::CsvOut<W>>),
+    Jsonl(json::JsonlOut<W>),
+}
+
+impl<W: Write> RowsOut<W> {
+    fn flush(&mut self) -> io::Result<()> {
+        match self {
+            RowsOut::Csv(csv) => csv.flush(),
+            RowsOut::Jsonl(out) => out.flush(),
+        }
+    }
+}
+
 /// # Errors
 /// The source cannot be opened, or stdout cannot be written.
 pub fn run(args: &RowsArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
     let live = is_live(&args.src);
-    let mut out = BufWriter::new(io::stdout().lock());
+    let out = BufWriter::new(io::stdout().lock());
+    let mut out = match args.format {
+        RowsFormat::Csv => RowsOut::Csv(Box::new(csv::CsvOut::new(out))),
+        RowsFormat::Jsonl => RowsOut::Jsonl(json::JsonlOut::new(out)),
+    };
     // The CSV header goes out with the first row: a source with no rows prints nothing.
     let mut header = args.format == RowsFormat::Csv;
     for_each_row(
         &mut stream,
         stop,
         |row| {
-            if std::mem::take(&mut header) {
-                csv::write_line(&mut out, &csv::csv_header())?;
-            }
-            match args.format {
-                RowsFormat::Csv => csv::write_line(&mut out, &csv::csv_record(&row))?,
-                RowsFormat::Jsonl => json::write_jsonl(&mut out, &json::row_json(&row))?,
+            match &mut out {
+                RowsOut::Csv(csv) => {
+                    if std::mem::take(&mut header) {
+                        csv.record(&csv::csv_header())?;
+                    }
+                    csv.row(&row)?;
+                }
+                RowsOut::Jsonl(out) => out.write(&json::RowLine(&row))?,
             }
             if live {
                 out.flush()?;

@@ -1,6 +1,6 @@
 //! `radd score`: every row's ensemble verdict, as JSON lines.
 
-use std::io::{self, BufWriter, Write};
+use std::io::{self, BufWriter};
 use std::sync::Arc;
 
 use radd_core::StopToken;
@@ -29,7 +29,7 @@ pub fn run(args: &ScoreArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let mut scorer = Scorer::new(model);
     let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
     let live = is_live(&args.src);
-    let mut out = BufWriter::new(io::stdout().lock());
+    let mut out = json::JsonlOut::new(BufWriter::new(io::stdout().lock()));
     let mut alerts = 0u64;
     for_each_row(
         &mut stream,
@@ -37,7 +37,7 @@ pub fn run(args: &ScoreArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
         |row| {
             let v = scorer.score(&row);
             alerts += u64::from(v.anomalous);
-            json::write_jsonl(&mut out, &json::verdict_json(&row, &v)?)?;
+            out.write(&json::verdict_json(&row, &v)?)?;
             if live {
                 out.flush()?;
             }

@@ -1,5 +1,6 @@
 //! CSV: rows and judged rows (every field a column), and alerts.
 
+use std::fmt::Write as _;
 use std::io::{self, Write};
 
 use radd_core::judge::matrix::Judged;
@@ -35,32 +36,108 @@ pub fn csv_header() -> Vec<String> {
     cols
 }
 
-pub fn csv_record(row: &Row) -> Vec<String> {
-    let mut rec = vec![
-        format_num(row.t),
-        format_num(row.recv_t),
-        row.phase.name().to_string(),
-        row.mode.clone().unwrap_or_default(),
-        row.armed
-            .map(|a| if a { "1" } else { "0" }.to_string())
-            .unwrap_or_default(),
-        if row.gap_before { "1" } else { "0" }.to_string(),
-        row.boot.to_string(),
-        format_num(row.boot_t),
-    ];
-    rec.extend(
-        FIELDS
-            .iter()
-            .map(|f| row.get(f.field).map(format_num).unwrap_or_default()),
-    );
-    rec.push(
-        row.events
-            .iter()
-            .map(|e| e.text.as_str())
-            .collect::<Vec<_>>()
-            .join(" | "),
-    );
-    rec
+/// Writes CSV records — rows, judged rows, alerts — into one writer, each number
+/// formatted into one reused buffer: no String per field, no writer per line.
+pub struct CsvOut<W: Write> {
+    w: ::csv::Writer<W>,
+    text: String,
+}
+
+impl<W: Write> CsvOut<W> {
+    pub fn new(out: W) -> CsvOut<W> {
+        CsvOut {
+            w: ::csv::Writer::from_writer(out),
+            text: String::with_capacity(64),
+        }
+    }
+
+    /// # Errors
+    /// `out` cannot be written.
+    pub fn record(&mut self, fields: &[String]) -> io::Result<()> {
+        Ok(self.w.write_record(fields)?)
+    }
+
+    /// A row: the columns of [`csv_header`].
+    ///
+    /// # Errors
+    /// `out` cannot be written.
+    pub fn row(&mut self, row: &Row) -> io::Result<()> {
+        self.row_fields(row)?;
+        Ok(self.w.write_record(None::<&[u8]>)?)
+    }
+
+    /// A judged row: the columns of [`judged_csv_header`].
+    ///
+    /// # Errors
+    /// `out` cannot be written.
+    pub fn judged(&mut self, j: &Judged) -> io::Result<()> {
+        let d = &j.decision;
+        self.row_fields(&j.row)?;
+        self.w.write_field(if d.anomalous() { "1" } else { "0" })?;
+        self.w.write_field(d.cell.name())?;
+        self.text.clear();
+        for (i, v) in d.violations.iter().enumerate() {
+            if i > 0 {
+                self.text.push(' ');
+            }
+            self.text.push_str(&v.rule);
+        }
+        self.w.write_field(&self.text)?;
+        self.text.clear();
+        for (i, v) in d.votes.iter().enumerate() {
+            if i > 0 {
+                self.text.push(' ');
+            }
+            self.text.push_str(&v.model);
+            self.text.push_str(if v.anomalous { "=A" } else { "=n" });
+        }
+        self.w.write_field(&self.text)?;
+        Ok(self.w.write_record(None::<&[u8]>)?)
+    }
+
+    /// # Errors
+    /// `out` cannot be written.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.w.flush()
+    }
+
+    fn row_fields(&mut self, row: &Row) -> io::Result<()> {
+        self.num(row.t)?;
+        self.num(row.recv_t)?;
+        self.w.write_field(row.phase.name())?;
+        self.w
+            .write_field(row.mode.as_deref().unwrap_or_default())?;
+        self.w.write_field(match row.armed {
+            Some(true) => "1",
+            Some(false) => "0",
+            None => "",
+        })?;
+        self.w.write_field(if row.gap_before { "1" } else { "0" })?;
+        self.text.clear();
+        let _ = write!(self.text, "{}", row.boot);
+        self.w.write_field(&self.text)?;
+        self.num(row.boot_t)?;
+        for f in FIELDS {
+            self.num(row.get(f.field).unwrap_or(f64::NAN))?;
+        }
+        self.text.clear();
+        for (i, e) in row.events.iter().enumerate() {
+            if i > 0 {
+                self.text.push_str(" | ");
+            }
+            self.text.push_str(&e.text);
+        }
+        Ok(self.w.write_field(&self.text)?)
+    }
+
+    /// A number as [`format_num`] writes it.
+    fn num(&mut self, v: f64) -> io::Result<()> {
+        self.text.clear();
+        if !v.is_nan() {
+            let _ = write!(self.text, "{v}");
+        }
+        Ok(self.w.write_field(&self.text)?)
+    }
 }
 
 /// CSV columns of a judged row (the row's own columns first).
@@ -72,28 +149,6 @@ pub fn judged_csv_header() -> Vec<String> {
             .map(std::string::ToString::to_string),
     );
     h
-}
-
-pub fn judged_csv_record(j: &Judged) -> Vec<String> {
-    let d = &j.decision;
-    let mut rec = csv_record(&j.row);
-    rec.push(if d.anomalous() { "1" } else { "0" }.into());
-    rec.push(d.cell.name().into());
-    rec.push(
-        d.violations
-            .iter()
-            .map(|v| v.rule.as_str())
-            .collect::<Vec<_>>()
-            .join(" "),
-    );
-    rec.push(
-        d.votes
-            .iter()
-            .map(|v| format!("{}={}", v.model, if v.anomalous { "A" } else { "n" }))
-            .collect::<Vec<_>>()
-            .join(" "),
-    );
-    rec
 }
 
 /// CSV columns of an alert.
@@ -129,14 +184,4 @@ pub fn alert_csv_record(a: &Alert, state: AlertState) -> Vec<String> {
         a.severity.name().to_string(),
         a.summary.join("; "),
     ]
-}
-
-/// Writes one record, quoted as CSV needs.
-///
-/// # Errors
-/// `out` cannot be written.
-pub fn write_line(out: &mut impl Write, fields: &[String]) -> io::Result<()> {
-    let mut w = ::csv::Writer::from_writer(Vec::with_capacity(256));
-    w.write_record(fields)?;
-    out.write_all(&w.into_inner().map_err(csv::IntoInnerError::into_error)?)
 }

@@ -2,10 +2,14 @@
 
 use std::io::{self, Write};
 
+use std::sync::OnceLock;
+
 use radd_core::judge::ensemble::Verdict;
-use radd_core::judge::matrix::Judged;
+use radd_core::judge::matrix::{Decision, Judged, Violation, Vote};
 use radd_core::judge::window::{Alert, AlertState};
-use radd_core::telemetry::Row;
+use radd_core::telemetry::{FIELDS, FieldInfo, Latency, MessageGap, Row, TextEvent};
+use serde::Serialize;
+use serde::ser::{SerializeMap, Serializer};
 use serde_json::{Map, Value, json};
 
 /// Version of the JSON line schema; bumped on any incompatible change.
@@ -15,68 +19,191 @@ pub fn num(v: f64) -> Value {
     serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
 }
 
-/// A row as a JSON object (`"type": "row"`); numeric fields that are missing are left out.
-pub fn row_json(row: &Row) -> Map<String, Value> {
-    let mut values = Map::new();
-    for (field, v) in row.present() {
-        values.insert(field.name().to_string(), num(v));
+/// A row as one JSON line (`"type": "row"`), serialised straight from the row: numeric
+/// fields that are missing are left out. Keys are in name order in every object, nested
+/// ones too (the schema's order since version 1).
+pub struct RowLine<'a>(pub &'a Row);
+
+/// A judged row as one JSON line: the row's keys plus its decision (`anomalous`, `cell`,
+/// violations, votes), merged in name order.
+pub struct JudgedLine<'a>(pub &'a Judged);
+
+impl Serialize for RowLine<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        row_entries(s, self.0, None)
     }
-    let mut obj = Map::new();
-    obj.insert("type".into(), json!("row"));
-    obj.insert("version".into(), json!(JSON_SCHEMA_VERSION));
-    obj.insert("t".into(), num(row.t));
-    obj.insert("recv_t".into(), num(row.recv_t));
-    obj.insert("phase".into(), json!(row.phase.name()));
-    obj.insert("mode".into(), json!(row.mode));
-    obj.insert("armed".into(), json!(row.armed));
-    obj.insert("armed_by".into(), json!(row.armed_by));
-    obj.insert("gap_before".into(), json!(row.gap_before));
-    obj.insert("boot".into(), json!(row.boot));
-    obj.insert("boot_t".into(), num(row.boot_t));
-    obj.insert("values".into(), Value::Object(values));
-    obj.insert(
-        "events".into(),
-        serde_json::to_value(&row.events).unwrap_or(Value::Null),
-    );
-    obj.insert(
-        "latencies".into(),
-        serde_json::to_value(&row.latencies).unwrap_or(Value::Null),
-    );
-    obj.insert(
-        "gaps".into(),
-        serde_json::to_value(&row.gaps).unwrap_or(Value::Null),
-    );
-    obj
 }
 
-/// Writes one object as a line.
-///
-/// # Errors
-/// `out` cannot be written.
-pub fn write_jsonl(out: &mut impl Write, obj: &Map<String, Value>) -> io::Result<()> {
-    serde_json::to_writer(&mut *out, obj)?;
-    out.write_all(b"\n")
+impl Serialize for JudgedLine<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        row_entries(s, &self.0.row, Some(&self.0.decision))
+    }
 }
 
-/// A judged row: the row's JSON plus its decision (`anomalous`, `cell`, violations, votes).
-pub fn judged_json(j: &Judged) -> Map<String, Value> {
-    let mut obj = row_json(&j.row);
-    let d = &j.decision;
-    obj.insert("anomalous".into(), json!(d.anomalous()));
-    obj.insert("cell".into(), json!(d.cell.name()));
-    obj.insert(
-        "violations".into(),
-        serde_json::to_value(&d.violations).unwrap_or(Value::Null),
-    );
-    obj.insert("rules_checked".into(), json!(d.rules_checked));
-    obj.insert("rules_not_checked".into(), json!(d.rules_not_checked));
-    obj.insert(
-        "votes".into(),
-        serde_json::to_value(&d.votes).unwrap_or(Value::Null),
-    );
-    obj.insert("ensemble_anomalous".into(), json!(d.ensemble_anomalous));
-    obj.insert("not_scored".into(), json!(d.not_scored));
-    obj
+fn row_entries<S: Serializer>(s: S, row: &Row, d: Option<&Decision>) -> Result<S::Ok, S::Error> {
+    let mut m = s.serialize_map(None)?;
+    if let Some(d) = d {
+        m.serialize_entry("anomalous", &d.anomalous())?;
+    }
+    m.serialize_entry("armed", &row.armed)?;
+    m.serialize_entry("armed_by", &row.armed_by)?;
+    m.serialize_entry("boot", &row.boot)?;
+    m.serialize_entry("boot_t", &row.boot_t)?;
+    if let Some(d) = d {
+        m.serialize_entry("cell", d.cell.name())?;
+        m.serialize_entry("ensemble_anomalous", &d.ensemble_anomalous)?;
+    }
+    m.serialize_entry("events", &Each(&row.events, TextEventKeys))?;
+    m.serialize_entry("gap_before", &row.gap_before)?;
+    m.serialize_entry("gaps", &Each(&row.gaps, GapKeys))?;
+    m.serialize_entry("latencies", &Each(&row.latencies, LatencyKeys))?;
+    m.serialize_entry("mode", &row.mode)?;
+    if let Some(d) = d {
+        m.serialize_entry("not_scored", &d.not_scored)?;
+    }
+    m.serialize_entry("phase", row.phase.name())?;
+    m.serialize_entry("recv_t", &row.recv_t)?;
+    if let Some(d) = d {
+        m.serialize_entry("rules_checked", &d.rules_checked)?;
+        m.serialize_entry("rules_not_checked", &d.rules_not_checked)?;
+    }
+    m.serialize_entry("t", &row.t)?;
+    m.serialize_entry("type", "row")?;
+    m.serialize_entry("values", &Values(row))?;
+    m.serialize_entry("version", &JSON_SCHEMA_VERSION)?;
+    if let Some(d) = d {
+        m.serialize_entry("violations", &Each(&d.violations, ViolationKeys))?;
+        m.serialize_entry("votes", &Each(&d.votes, VoteKeys))?;
+    }
+    m.end()
+}
+
+/// The row's present fields by name.
+struct Values<'a>(&'a Row);
+
+impl Serialize for Values<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        static BY_NAME: OnceLock<Vec<&'static FieldInfo>> = OnceLock::new();
+        let by_name = BY_NAME.get_or_init(|| {
+            let mut v: Vec<&FieldInfo> = FIELDS.iter().collect();
+            v.sort_by_key(|f| f.name);
+            v
+        });
+        let mut m = s.serialize_map(None)?;
+        for info in by_name {
+            if let Some(v) = self.0.get(info.field) {
+                m.serialize_entry(info.name, &v)?;
+            }
+        }
+        m.end()
+    }
+}
+
+/// How one nested record is written with its keys in name order; the core's types keep
+/// their own field order for everything else they are serialised into.
+trait Keys<T> {
+    fn entries<M: SerializeMap>(&self, m: &mut M, item: &T) -> Result<(), M::Error>;
+}
+
+/// A list of records, each through its [`Keys`].
+struct Each<'a, T, K>(&'a [T], K);
+
+/// One record through its [`Keys`].
+struct One<'a, T, K>(&'a T, &'a K);
+
+impl<T, K: Keys<T>> Serialize for Each<'_, T, K> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.0.iter().map(|item| One(item, &self.1)))
+    }
+}
+
+impl<T, K: Keys<T>> Serialize for One<'_, T, K> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(None)?;
+        self.1.entries(&mut m, self.0)?;
+        m.end()
+    }
+}
+
+struct TextEventKeys;
+impl Keys<TextEvent> for TextEventKeys {
+    fn entries<M: SerializeMap>(&self, m: &mut M, e: &TextEvent) -> Result<(), M::Error> {
+        m.serialize_entry("severity", &e.severity)?;
+        m.serialize_entry("t", &e.t)?;
+        m.serialize_entry("text", &e.text)
+    }
+}
+
+struct GapKeys;
+impl Keys<MessageGap> for GapKeys {
+    fn entries<M: SerializeMap>(&self, m: &mut M, g: &MessageGap) -> Result<(), M::Error> {
+        m.serialize_entry("message", &g.message)?;
+        m.serialize_entry("seconds", &g.seconds)
+    }
+}
+
+struct LatencyKeys;
+impl Keys<Latency> for LatencyKeys {
+    fn entries<M: SerializeMap>(&self, m: &mut M, l: &Latency) -> Result<(), M::Error> {
+        m.serialize_entry("answered", &l.answered)?;
+        m.serialize_entry("request", &l.request)?;
+        m.serialize_entry("response", &l.response)?;
+        m.serialize_entry("seconds", &l.seconds)
+    }
+}
+
+struct ViolationKeys;
+impl Keys<Violation> for ViolationKeys {
+    fn entries<M: SerializeMap>(&self, m: &mut M, v: &Violation) -> Result<(), M::Error> {
+        m.serialize_entry("bound", &v.bound)?;
+        m.serialize_entry("distance", &v.distance)?;
+        m.serialize_entry("rule", &v.rule)?;
+        m.serialize_entry("severity", &v.severity)?;
+        m.serialize_entry("subject", &v.subject)?;
+        m.serialize_entry("text", &v.text)?;
+        m.serialize_entry("value", &v.value)
+    }
+}
+
+struct VoteKeys;
+impl Keys<Vote> for VoteKeys {
+    fn entries<M: SerializeMap>(&self, m: &mut M, v: &Vote) -> Result<(), M::Error> {
+        m.serialize_entry("anomalous", &v.anomalous)?;
+        m.serialize_entry("model", &v.model)?;
+        m.serialize_entry("score", &v.score)?;
+        m.serialize_entry("threshold", &v.threshold)
+    }
+}
+
+/// Writes JSON lines into one writer, each line serialised into one reused buffer first:
+/// the writer sees one write per line, not one per key and value.
+pub struct JsonlOut<W: Write> {
+    out: W,
+    line: Vec<u8>,
+}
+
+impl<W: Write> JsonlOut<W> {
+    pub fn new(out: W) -> JsonlOut<W> {
+        JsonlOut {
+            out,
+            line: Vec::with_capacity(4096),
+        }
+    }
+
+    /// # Errors
+    /// `out` cannot be written.
+    pub fn write(&mut self, value: &impl Serialize) -> io::Result<()> {
+        self.line.clear();
+        serde_json::to_writer(&mut self.line, value)?;
+        self.line.push(b'\n');
+        self.out.write_all(&self.line)
+    }
+
+    /// # Errors
+    /// `out` cannot be written.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
 }
 
 /// An alert line: `raised`, `cleared`, or `open` for one still open when the stream ended.

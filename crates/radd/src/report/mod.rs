@@ -20,13 +20,18 @@ pub enum Format {
 }
 
 /// Where a judged stream is written: each row (unless only alerts are asked for) and each
-/// alert, in one of the [`Format`]s.
+/// alert, in one of the [`Format`]s, straight from the structs into one buffered writer.
 pub struct Sink<W: Write> {
-    out: W,
-    format: Format,
+    out: Out<W>,
     alerts_only: bool,
     /// Flush after every row: a live link's reader wants each line as it happens.
     live: bool,
+}
+
+enum Out<W: Write> {
+    Table(W),
+    Jsonl(json::JsonlOut<W>),
+    Csv(Box<csv::CsvOut<W>>),
 }
 
 impl<W: Write> Sink<W> {
@@ -34,17 +39,22 @@ impl<W: Write> Sink<W> {
     ///
     /// # Errors
     /// `out` cannot be written.
-    pub fn new(mut out: W, format: Format, alerts_only: bool, live: bool) -> io::Result<Sink<W>> {
-        if format == Format::Csv {
-            if alerts_only {
-                csv::write_line(&mut out, &csv::alert_csv_header())?;
-            } else {
-                csv::write_line(&mut out, &csv::judged_csv_header())?;
+    pub fn new(out: W, format: Format, alerts_only: bool, live: bool) -> io::Result<Sink<W>> {
+        let out = match format {
+            Format::Table => Out::Table(out),
+            Format::Jsonl => Out::Jsonl(json::JsonlOut::new(out)),
+            Format::Csv => {
+                let mut csv = csv::CsvOut::new(out);
+                if alerts_only {
+                    csv.record(&csv::alert_csv_header())?;
+                } else {
+                    csv.record(&csv::judged_csv_header())?;
+                }
+                Out::Csv(Box::new(csv))
             }
-        }
+        };
         Ok(Sink {
             out,
-            format,
             alerts_only,
             live,
         })
@@ -54,10 +64,10 @@ impl<W: Write> Sink<W> {
     /// `out` cannot be written.
     pub fn row(&mut self, j: &Judged) -> io::Result<()> {
         if !self.alerts_only {
-            match self.format {
-                Format::Jsonl => json::write_jsonl(&mut self.out, &json::judged_json(j))?,
-                Format::Table => writeln!(self.out, "{}", table::judged_line(j))?,
-                Format::Csv => csv::write_line(&mut self.out, &csv::judged_csv_record(j))?,
+            match &mut self.out {
+                Out::Jsonl(out) => out.write(&json::JudgedLine(j))?,
+                Out::Table(out) => table::write_judged_line(out, j)?,
+                Out::Csv(csv) => csv.judged(j)?,
             }
         }
         Ok(())
@@ -69,13 +79,11 @@ impl<W: Write> Sink<W> {
     /// # Errors
     /// `out` cannot be written.
     pub fn alert(&mut self, a: &Alert, state: AlertState) -> io::Result<()> {
-        match self.format {
-            Format::Jsonl => json::write_jsonl(&mut self.out, &json::alert_json(a, state)),
-            Format::Table => writeln!(self.out, "{}", table::alert_line(a, state)),
-            Format::Csv if self.alerts_only => {
-                csv::write_line(&mut self.out, &csv::alert_csv_record(a, state))
-            }
-            Format::Csv => {
+        match &mut self.out {
+            Out::Jsonl(out) => out.write(&json::alert_json(a, state)),
+            Out::Table(out) => writeln!(out, "{}", table::alert_line(a, state)),
+            Out::Csv(csv) if self.alerts_only => csv.record(&csv::alert_csv_record(a, state)),
+            Out::Csv(_) => {
                 eprintln!("radd: {}", table::alert_line(a, state));
                 Ok(())
             }
@@ -88,7 +96,7 @@ impl<W: Write> Sink<W> {
     /// `out` cannot be written.
     pub fn end_row(&mut self) -> io::Result<()> {
         if self.live {
-            self.out.flush()?;
+            self.flush()?;
         }
         Ok(())
     }
@@ -96,6 +104,10 @@ impl<W: Write> Sink<W> {
     /// # Errors
     /// `out` cannot be written.
     pub fn flush(&mut self) -> io::Result<()> {
-        self.out.flush()
+        match &mut self.out {
+            Out::Table(out) => out.flush(),
+            Out::Jsonl(out) => out.flush(),
+            Out::Csv(csv) => csv.flush(),
+        }
     }
 }

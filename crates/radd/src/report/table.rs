@@ -1,20 +1,44 @@
 //! One human line per judged row and per alert (`--format table`).
 
+use std::io::{self, Write};
+
 use radd_core::judge::engine::{NO_ENSEMBLE, PROFILE_SET_ASIDE};
 use radd_core::judge::matrix::Judged;
 use radd_core::judge::window::{Alert, AlertKind, AlertState};
 
-/// One human line per judged row for `--format table`.
-pub fn judged_line(j: &Judged) -> String {
+/// One human line per judged row for `--format table`, written straight to `out`.
+///
+/// # Errors
+/// `out` cannot be written.
+pub fn write_judged_line(out: &mut impl Write, j: &Judged) -> io::Result<()> {
     let d = &j.decision;
-    let mut why: Vec<String> = d
-        .violations
-        .iter()
-        .map(|v| format!("{}: {}", v.rule, v.text))
-        .collect();
+    write!(
+        out,
+        "{:>8.1}  {:<16}  {:<16}  ",
+        j.row.t,
+        j.row.phase.name(),
+        d.cell.name()
+    )?;
+    let mut first = true;
+    let mut sep = |out: &mut dyn Write| -> io::Result<()> {
+        if !std::mem::take(&mut first) {
+            out.write_all(b"; ")?;
+        }
+        Ok(())
+    };
+    for v in &d.violations {
+        sep(out)?;
+        write!(out, "{}: {}", v.rule, v.text)?;
+    }
     if d.ensemble_anomalous {
-        let models: Vec<&str> = d.anomalous_models().collect();
-        why.push(format!("ensemble: {}", models.join(", ")));
+        sep(out)?;
+        out.write_all(b"ensemble: ")?;
+        for (i, m) in d.anomalous_models().enumerate() {
+            if i > 0 {
+                out.write_all(b", ")?;
+            }
+            out.write_all(m.as_bytes())?;
+        }
     }
     // With no ensemble, or the profile's set aside, every row would say so (stderr says it
     // once); the rows say only what is particular to them.
@@ -23,15 +47,10 @@ pub fn judged_line(j: &Judged) -> String {
         .as_deref()
         .filter(|r| *r != NO_ENSEMBLE && *r != PROFILE_SET_ASIDE)
     {
-        why.push(format!("not scored: {reason}"));
+        sep(out)?;
+        write!(out, "not scored: {reason}")?;
     }
-    format!(
-        "{:>8.1}  {:<16}  {:<16}  {}",
-        j.row.t,
-        j.row.phase.name(),
-        d.cell.name(),
-        why.join("; ")
-    )
+    out.write_all(b"\n")
 }
 
 /// An alert in one line: when, where, how serious, and its summary — the top reasons in

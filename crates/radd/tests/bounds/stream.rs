@@ -111,7 +111,8 @@ pub fn check_stream(limit: u64) -> StreamFigures {
             rows += 1;
             let (judged, change) = engine.step(*row);
             // What `radd check` writes per row; kept alive no longer than it is there.
-            std::hint::black_box(radd::report::json::judged_json(&judged));
+            let _ =
+                std::hint::black_box(serde_json::to_vec(&radd::report::json::JudgedLine(&judged)));
             alerts += u64::from(change.is_some());
         }
         if stream.stats().bytes >= next_mark {

@@ -121,7 +121,8 @@ impl Columns {
             block_least,
             selection,
         } = scratch;
-        squared.clear();
+        // Every block below overwrites all its lanes: only the length needs setting, and
+        // zeroing the whole buffer first was a pass over memory per search.
         squared.resize(self.n.div_ceil(LANES) * LANES, 0.0);
         block_least.clear();
         self.for_each_block(x, |b, block| {
