@@ -180,7 +180,7 @@ pub struct ReplayArgs {
     pub looped: bool,
 }
 
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone)]
 pub struct SourceArgs {
     /// A log file (.tlog, DataFlash .bin, CSV; `-` for stdin, or a pipe) or a link:
     /// tcp:HOST:PORT, tcpin:ADDR:PORT, udpin:ADDR:PORT, udpout:ADDR:PORT, serial:DEV:BAUD.
@@ -261,6 +261,14 @@ pub struct CheckArgs {
     /// counts only those.
     #[arg(long, value_name = "SEVERITY", default_value = "info", value_parser = parse::severity)]
     pub min_severity: Severity,
+    /// More logs, or directories searched for logs (recognised by their first bytes).
+    /// Many logs are judged in parallel: one line each (`--format jsonl`: every record
+    /// names its file) and a total; exit 1 if any alerted, 2 if any could not be read.
+    #[arg(value_name = "MORE")]
+    pub more: Vec<PathBuf>,
+    /// Logs judged at once (default: one per core).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<std::num::NonZeroUsize>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

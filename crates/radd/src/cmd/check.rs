@@ -7,13 +7,16 @@ use radd_core::judge::engine::Engine;
 use radd_core::judge::window::{AlertState, SeverityFilter};
 
 use super::outcome::{Outcome, judged};
-use super::stream::{DEFAULT_GIVE_UP, Judgement, is_live, judge_stream, open_stream, summary};
+use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, is_live, judge_stream, open_stream, summary};
 use crate::cli::CheckArgs;
 use crate::report::Sink;
 
 /// # Errors
 /// The engine or the source cannot be opened, or stdout cannot be written.
 pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
+    if super::batch::wants_batch(args) {
+        return super::batch::run(args, stop);
+    }
     let cfg = args.judge.engine_config(args.src.rate)?;
     let mut engine = Engine::new(&cfg)?;
     let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
@@ -21,7 +24,8 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let mut sink = Sink::new(out, args.format, args.alerts_only, is_live(&args.src))?;
     let mut raised = false;
     let mut filter = SeverityFilter::new(args.min_severity);
-    judge_stream(&mut stream, &mut engine, stop, |j| {
+    let mut say = Say::stderr();
+    judge_stream(&mut stream, &mut engine, stop, &mut say, |j| {
         let change = match j {
             Judgement::Row(judged, change) => {
                 sink.row(&judged)?;
@@ -42,6 +46,6 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
         }
     }
     sink.flush()?;
-    summary(&stream);
+    summary(&stream, &mut say);
     Ok(judged(stream.rows(), raised))
 }

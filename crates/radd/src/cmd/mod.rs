@@ -1,6 +1,7 @@
 //! One module per subcommand; [`run`] dispatches to them. What several share is in
 //! [`stream`] (opening and judging a stream) and [`outcome`] (the exit code).
 
+pub mod batch;
 pub mod check;
 pub mod eval;
 pub mod learn;

@@ -6,7 +6,7 @@ use radd_core::StopToken;
 use radd_core::stream::for_each_row;
 
 use super::outcome::Outcome;
-use super::stream::{DEFAULT_GIVE_UP, is_live, open_stream, report_note, summary};
+use super::stream::{DEFAULT_GIVE_UP, Say, is_live, open_stream, report_note, summary};
 use crate::cli::{RowsArgs, RowsFormat};
 use crate::report::{csv, json};
 
@@ -36,6 +36,7 @@ pub fn run(args: &RowsArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     };
     // The CSV header goes out with the first row: a source with no rows prints nothing.
     let mut header = args.format == RowsFormat::Csv;
+    let mut say = Say::stderr();
     for_each_row(
         &mut stream,
         stop,
@@ -55,12 +56,12 @@ pub fn run(args: &RowsArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
             Ok::<(), io::Error>(())
         },
         |note| {
-            report_note(&note);
+            report_note(&note, &mut say);
             Ok(())
         },
     )?;
     out.flush()?;
-    summary(&stream);
+    summary(&stream, &mut say);
     Ok(if stream.rows() == 0 {
         Outcome::Failed
     } else {

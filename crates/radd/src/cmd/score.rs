@@ -9,7 +9,7 @@ use radd_core::judge::profile::Profile;
 use radd_core::stream::for_each_row;
 
 use super::outcome::{Outcome, judged};
-use super::stream::{DEFAULT_GIVE_UP, is_live, open_stream, report_note, summary};
+use super::stream::{DEFAULT_GIVE_UP, Say, is_live, open_stream, report_note, summary};
 use crate::cli::ScoreArgs;
 use crate::report::json;
 
@@ -31,6 +31,7 @@ pub fn run(args: &ScoreArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let live = is_live(&args.src);
     let mut out = json::JsonlOut::new(BufWriter::new(io::stdout().lock()));
     let mut alerts = 0u64;
+    let mut say = Say::stderr();
     for_each_row(
         &mut stream,
         stop,
@@ -44,12 +45,12 @@ pub fn run(args: &ScoreArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
             Ok::<(), anyhow::Error>(())
         },
         |note| {
-            report_note(&note);
+            report_note(&note, &mut say);
             Ok(())
         },
     )?;
     out.flush()?;
-    summary(&stream);
+    summary(&stream, &mut say);
     eprintln!(
         "radd: {alerts} of {} rows anomalous by the ensemble",
         stream.rows()

@@ -1,6 +1,7 @@
 //! What the streaming commands share: opening the source the arguments name, reporting
 //! what the stream says besides rows, the loop that judges it, and the summary line.
 
+use std::io::Write as _;
 use std::time::Duration;
 
 use radd_core::StopToken;
@@ -61,26 +62,60 @@ pub fn is_live(src: &SourceArgs) -> bool {
     src.follow || live::is_address(&src.source)
 }
 
-/// What the stream says besides rows, on stderr.
-pub fn report_note(note: &Note) {
+/// Where what a stream says for people goes: stderr as it happens, or kept with the log
+/// it is about when one run judges many logs at once.
+#[derive(Debug, Default)]
+pub struct Say {
+    kept: Option<Vec<String>>,
+    /// The vehicle kind last named: said once per kind, however often its facts change.
+    said_kind: Option<VehicleKind>,
+}
+
+impl Say {
+    /// Lines go to stderr.
+    pub fn stderr() -> Say {
+        Say::default()
+    }
+
+    /// Lines are kept, for [`Say::into_kept`].
+    pub fn keep() -> Say {
+        Say {
+            kept: Some(Vec::new()),
+            said_kind: None,
+        }
+    }
+
+    /// One line, its control characters stripped.
+    pub fn line(&mut self, text: &str) {
+        let text = sanitize(text);
+        match &mut self.kept {
+            Some(kept) => kept.push(text),
+            // Not eprintln!: a closed stderr is no reason to stop judging.
+            None => {
+                let _ = writeln!(std::io::stderr(), "radd: {text}");
+            }
+        }
+    }
+
+    pub fn into_kept(self) -> Vec<String> {
+        self.kept.unwrap_or_default()
+    }
+}
+
+/// What the stream says besides rows.
+pub fn report_note(note: &Note, say: &mut Say) {
     match note {
-        // Sources sanitise what they quote; this is the last line of defence on stderr.
-        Note::Problem(p) => eprintln!("radd: {}", sanitize(&p.to_string())),
-        Note::Connected(peer) => eprintln!("radd: connected to {}", sanitize(peer)),
-        Note::Gap(reason) => eprintln!("radd: gap in the stream: {}", sanitize(reason)),
-        Note::Silence(s, _) => eprintln!("radd: {}", s.describe()),
-        Note::Clock(text) => eprintln!("radd: {}", sanitize(text)),
-        Note::LinkLost(reason) => eprintln!("radd: link lost: {}", sanitize(reason)),
+        Note::Problem(p) => say.line(&p.to_string()),
+        Note::Connected(peer) => say.line(&format!("connected to {peer}")),
+        Note::Gap(reason) => say.line(&format!("gap in the stream: {reason}")),
+        Note::Silence(s, _) => say.line(&s.describe()),
+        Note::Clock(text) => say.line(text),
+        Note::LinkLost(reason) => say.line(&format!("link lost: {reason}")),
         Note::Vehicle(v) => {
             if let Some(line) = vehicle_line(v) {
-                // Said once per kind, however often the vehicle's other facts change.
-                static SAID: std::sync::Mutex<Option<VehicleKind>> = std::sync::Mutex::new(None);
-                let mut said = SAID
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner);
-                if *said != Some(v.kind) {
-                    eprintln!("radd: {}", sanitize(&line));
-                    *said = Some(v.kind);
+                if say.said_kind != Some(v.kind) {
+                    say.line(&line);
+                    say.said_kind = Some(v.kind);
                 }
             }
         }
@@ -115,10 +150,10 @@ pub fn armed_evidence_lines(stream: &RowStream) -> Vec<String> {
         .collect()
 }
 
-/// The line every streaming command ends with, on stderr.
-pub fn summary(stream: &RowStream) {
+/// The line every streaming command ends with.
+pub fn summary(stream: &RowStream, say: &mut Say) {
     for line in armed_evidence_lines(stream) {
-        eprintln!("radd: {}", sanitize(&line));
+        say.line(&line);
     }
     let s = stream.stats();
     let c = stream.clock_stats();
@@ -149,8 +184,8 @@ pub fn summary(stream: &RowStream) {
     } else {
         format!("; {}", clocks.join(", "))
     };
-    eprintln!(
-        "radd: {}: {} rows from {} frames ({} bad CRC, {} unknown, {} undecodable, {} bytes skipped{clocks})",
+    say.line(&format!(
+        "{}: {} rows from {} frames ({} bad CRC, {} unknown, {} undecodable, {} bytes skipped{clocks})",
         stream.describe(),
         stream.rows(),
         s.frames,
@@ -158,7 +193,7 @@ pub fn summary(stream: &RowStream) {
         s.unknown,
         s.undecodable,
         s.skipped_bytes
-    );
+    ));
 }
 
 /// What a judged stream hands its face: a row with the alert change it caused, or an
@@ -182,6 +217,7 @@ pub fn judge_stream(
     stream: &mut RowStream,
     engine: &mut Engine,
     stop: &StopToken,
+    say: &mut Say,
     mut on: impl FnMut(Judgement) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
     // Both callbacks hand on through `on` and use the engine; the cells let each borrow
@@ -190,6 +226,7 @@ pub fn judge_stream(
     let engine = std::cell::RefCell::new(engine);
     // The vehicle a note announced, for the engine before the next row.
     let vehicle = std::cell::Cell::new(None);
+    let say = std::cell::RefCell::new(say);
     radd_core::stream::for_each_row(
         stream,
         stop,
@@ -197,7 +234,7 @@ pub fn judge_stream(
             let mut engine = engine.borrow_mut();
             if let Some(v) = vehicle.take() {
                 if let Some(line) = engine.set_vehicle(&v) {
-                    eprintln!("radd: {}", sanitize(&line));
+                    say.borrow_mut().line(&line);
                 }
             }
             let (judged, change) = engine.step(row);
@@ -211,7 +248,7 @@ pub fn judge_stream(
                 }
                 return Ok(());
             }
-            report_note(&note);
+            report_note(&note, &mut say.borrow_mut());
             if let Note::Vehicle(v) = note {
                 vehicle.set(Some(*v));
             }

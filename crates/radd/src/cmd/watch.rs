@@ -9,7 +9,7 @@ use radd_core::judge::engine::Engine;
 use radd_core::judge::window::{AlertState, SeverityFilter};
 
 use super::outcome::{Outcome, judged};
-use super::stream::{Judgement, judge_stream, open_stream, summary};
+use super::stream::{Judgement, Say, judge_stream, open_stream, summary};
 use crate::cli::WatchArgs;
 use crate::cli::config::apply_watch_config;
 use crate::notify::alerts_log::AlertsLog;
@@ -63,7 +63,8 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
     let mut raised = false;
     let mut last_recv = f64::NAN;
     let mut filter = SeverityFilter::new(args.min_severity);
-    judge_stream(&mut stream, &mut engine, stop, |j| {
+    let mut say = Say::stderr();
+    judge_stream(&mut stream, &mut engine, stop, &mut say, |j| {
         let (change, recv_t) = match j {
             Judgement::Row(judged, change) => {
                 last_recv = judged.row.recv_t;
@@ -103,7 +104,7 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
     }
     // Waits for queued hooks (each within its timeout) before the summary.
     drop(notifiers);
-    summary(&stream);
+    summary(&stream, &mut say);
     if stream.link_lost() {
         // A watch exists to watch: a link gone for good is a failure a supervisor should
         // see (and restart), whatever was raised before (the alerts log has it).

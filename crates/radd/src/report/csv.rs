@@ -101,6 +101,16 @@ impl<W: Write> CsvOut<W> {
         self.w.flush()
     }
 
+    /// The writer, everything written flushed into it.
+    ///
+    /// # Errors
+    /// The last records cannot be written.
+    pub fn into_inner(self) -> io::Result<W> {
+        self.w
+            .into_inner()
+            .map_err(::csv::IntoInnerError::into_error)
+    }
+
     fn row_fields(&mut self, row: &Row) -> io::Result<()> {
         self.num(row.t)?;
         self.num(row.recv_t)?;

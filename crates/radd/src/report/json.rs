@@ -26,21 +26,30 @@ pub struct RowLine<'a>(pub &'a Row);
 
 /// A judged row as one JSON line: the row's keys plus its decision (`anomalous`, `cell`,
 /// violations, votes), merged in name order.
-pub struct JudgedLine<'a>(pub &'a Judged);
+pub struct JudgedLine<'a> {
+    pub judged: &'a Judged,
+    /// The log the row is from, when one run judges many (`"file"`).
+    pub file: Option<&'a str>,
+}
 
 impl Serialize for RowLine<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        row_entries(s, self.0, None)
+        row_entries(s, self.0, None, None)
     }
 }
 
 impl Serialize for JudgedLine<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        row_entries(s, &self.0.row, Some(&self.0.decision))
+        row_entries(s, &self.judged.row, Some(&self.judged.decision), self.file)
     }
 }
 
-fn row_entries<S: Serializer>(s: S, row: &Row, d: Option<&Decision>) -> Result<S::Ok, S::Error> {
+fn row_entries<S: Serializer>(
+    s: S,
+    row: &Row,
+    d: Option<&Decision>,
+    file: Option<&str>,
+) -> Result<S::Ok, S::Error> {
     let mut m = s.serialize_map(None)?;
     if let Some(d) = d {
         m.serialize_entry("anomalous", &d.anomalous())?;
@@ -54,6 +63,9 @@ fn row_entries<S: Serializer>(s: S, row: &Row, d: Option<&Decision>) -> Result<S
         m.serialize_entry("ensemble_anomalous", &d.ensemble_anomalous)?;
     }
     m.serialize_entry("events", &Each(&row.events, TextEventKeys))?;
+    if let Some(file) = file {
+        m.serialize_entry("file", file)?;
+    }
     m.serialize_entry("gap_before", &row.gap_before)?;
     m.serialize_entry("gaps", &Each(&row.gaps, GapKeys))?;
     m.serialize_entry("latencies", &Each(&row.latencies, LatencyKeys))?;
@@ -203,6 +215,10 @@ impl<W: Write> JsonlOut<W> {
     /// `out` cannot be written.
     pub fn flush(&mut self) -> io::Result<()> {
         self.out.flush()
+    }
+
+    pub fn into_inner(self) -> W {
+        self.out
     }
 }
 

@@ -26,6 +26,8 @@ pub struct Sink<W: Write> {
     alerts_only: bool,
     /// Flush after every row: a live link's reader wants each line as it happens.
     live: bool,
+    /// The log every JSON line names, when one run judges many.
+    file: Option<String>,
 }
 
 enum Out<W: Write> {
@@ -57,7 +59,27 @@ impl<W: Write> Sink<W> {
             out,
             alerts_only,
             live,
+            file: None,
         })
+    }
+
+    /// Every JSON line names `file` (`"file"`): one run judging many logs into one stream.
+    #[must_use]
+    pub fn tagged(mut self, file: String) -> Sink<W> {
+        self.file = Some(file);
+        self
+    }
+
+    /// The writer, for a caller that writes its own lines after the stream's.
+    ///
+    /// # Errors
+    /// The last CSV records cannot be written.
+    pub fn into_inner(self) -> io::Result<W> {
+        match self.out {
+            Out::Table(out) => Ok(out),
+            Out::Jsonl(out) => Ok(out.into_inner()),
+            Out::Csv(csv) => csv.into_inner(),
+        }
     }
 
     /// # Errors
@@ -65,7 +87,10 @@ impl<W: Write> Sink<W> {
     pub fn row(&mut self, j: &Judged) -> io::Result<()> {
         if !self.alerts_only {
             match &mut self.out {
-                Out::Jsonl(out) => out.write(&json::JudgedLine(j))?,
+                Out::Jsonl(out) => out.write(&json::JudgedLine {
+                    judged: j,
+                    file: self.file.as_deref(),
+                })?,
                 Out::Table(out) => table::write_judged_line(out, j)?,
                 Out::Csv(csv) => csv.judged(j)?,
             }
@@ -80,7 +105,13 @@ impl<W: Write> Sink<W> {
     /// `out` cannot be written.
     pub fn alert(&mut self, a: &Alert, state: AlertState) -> io::Result<()> {
         match &mut self.out {
-            Out::Jsonl(out) => out.write(&json::alert_json(a, state)),
+            Out::Jsonl(out) => {
+                let mut line = json::alert_json(a, state);
+                if let Some(file) = &self.file {
+                    line.insert("file".into(), file.as_str().into());
+                }
+                out.write(&line)
+            }
             Out::Table(out) => writeln!(out, "{}", table::alert_line(a, state)),
             Out::Csv(csv) if self.alerts_only => csv.record(&csv::alert_csv_record(a, state)),
             Out::Csv(_) => {

@@ -111,8 +111,10 @@ pub fn check_stream(limit: u64) -> StreamFigures {
             rows += 1;
             let (judged, change) = engine.step(*row);
             // What `radd check` writes per row; kept alive no longer than it is there.
-            let _ =
-                std::hint::black_box(serde_json::to_vec(&radd::report::json::JudgedLine(&judged)));
+            let _ = std::hint::black_box(serde_json::to_vec(&radd::report::json::JudgedLine {
+                judged: &judged,
+                file: None,
+            }));
             alerts += u64::from(change.is_some());
         }
         if stream.stats().bytes >= next_mark {

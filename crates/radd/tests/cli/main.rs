@@ -17,6 +17,7 @@ mod holes;
 mod ingest_bad_input;
 mod junk_links;
 mod live_tcp;
+mod many_logs;
 mod pipes;
 mod profiles;
 mod real_quad;
