@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::manifest::{FaultWindow, FlightEntry, FlightKind, Manifest};
@@ -248,16 +249,18 @@ pub struct EvalError {
 }
 
 /// Evaluates every flight of a manifest with `judge`, which reads one file into judged rows.
+/// Flights are judged and scored in parallel, one per core; each flight's rows are
+/// dropped once scored, so memory holds a few flights, not the manifest.
 ///
 /// # Errors
-/// The first flight `judge` fails on.
+/// The first flight, in the manifest's order, that `judge` fails on.
 pub fn evaluate(
     manifest: &Manifest,
     base: &Path,
     window: WindowConfig,
     period: f64,
     models: &[String],
-    mut judge: impl FnMut(&Path) -> Result<Vec<Judged>, EngineError>,
+    judge: impl Fn(&Path) -> Result<Vec<Judged>, EngineError> + Sync,
 ) -> Result<Report, EvalError> {
     let mut variants = vec![Variant::Full, Variant::RulesOnly, Variant::EnsembleOnly];
     variants.extend(models.iter().cloned().map(Variant::Model));
@@ -267,16 +270,22 @@ pub fn evaluate(
         .iter()
         .map(|v| (v.name(), Score::default()))
         .collect();
-    for entry in &manifest.flights {
-        let path = base.join(&entry.file);
-        let rows = judge(&path).map_err(|err| EvalError {
-            file: entry.file.clone(),
-            err,
-        })?;
-        let scores: Vec<(String, Score)> = variants
-            .iter()
-            .map(|v| (v.name(), score_flight(entry, &rows, v, window, period)))
-            .collect();
+    let scored: Vec<Result<Vec<(String, Score)>, EvalError>> = manifest
+        .flights
+        .par_iter()
+        .map(|entry| {
+            let rows = judge(&base.join(&entry.file)).map_err(|err| EvalError {
+                file: entry.file.clone(),
+                err,
+            })?;
+            Ok(variants
+                .iter()
+                .map(|v| (v.name(), score_flight(entry, &rows, v, window, period)))
+                .collect())
+        })
+        .collect();
+    for (entry, scores) in manifest.flights.iter().zip(scored) {
+        let scores = scores?;
         let counts = entry.kind == FlightKind::Fault || entry.held_out;
         if counts {
             for ((_, total), (_, s)) in overall.iter_mut().zip(&scores) {
