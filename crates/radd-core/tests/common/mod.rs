@@ -133,6 +133,11 @@ pub enum Tool {
     Tmux,
     /// python3 with pymavlink: ArduPilot's own MAVLink, the peer nobody here wrote.
     Pymavlink,
+    /// GNU parallel, which the fleet example runs radd with.
+    GnuParallel,
+    /// python3 with duckdb and PyYAML: the fleet example's report, and its Kubernetes Job
+    /// read as Kubernetes would.
+    FleetPython,
 }
 
 impl Tool {
@@ -140,6 +145,8 @@ impl Tool {
         let (program, args): (&str, &[&str]) = match self {
             Tool::Tmux => ("tmux", &["-V"]),
             Tool::Pymavlink => ("python3", &["-c", "import pymavlink"]),
+            Tool::GnuParallel => ("parallel", &["--will-cite", "--version"]),
+            Tool::FleetPython => ("python3", &["-c", "import duckdb, yaml"]),
         };
         std::process::Command::new(program)
             .args(args)
@@ -153,6 +160,8 @@ impl Tool {
         match self {
             Tool::Tmux => "tmux",
             Tool::Pymavlink => "python3 with pymavlink",
+            Tool::GnuParallel => "GNU parallel",
+            Tool::FleetPython => "python3 with duckdb and PyYAML",
         }
     }
 }

@@ -269,6 +269,10 @@ pub struct CheckArgs {
     /// Logs judged at once (default: one per core).
     #[arg(long, value_name = "N")]
     pub jobs: Option<std::num::NonZeroUsize>,
+    /// One line per log and a total even for a single log, as for many: for scripts and
+    /// batch jobs that hand radd any number of logs.
+    #[arg(long)]
+    pub per_log: bool,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -61,9 +61,10 @@ impl LogReport {
     }
 }
 
-/// Whether `check`'s arguments ask for many logs: more than one, or a directory.
+/// Whether `check`'s arguments ask for many logs: more than one, a directory, or
+/// `--per-log`.
 pub fn wants_batch(args: &CheckArgs) -> bool {
-    !args.more.is_empty() || Path::new(&args.src.source).is_dir()
+    args.per_log || !args.more.is_empty() || Path::new(&args.src.source).is_dir()
 }
 
 /// # Errors

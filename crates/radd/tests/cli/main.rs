@@ -11,6 +11,7 @@ mod clocks;
 mod dataflash_bad;
 mod docs;
 mod ensemble_cli;
+mod fleet_example;
 mod golden;
 mod hangup;
 mod holes;
