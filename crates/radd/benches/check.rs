@@ -43,7 +43,7 @@ fn check(
     let mut engine = Engine::new(cfg).expect("engine");
     let mut sink =
         Sink::new(Vec::with_capacity(1 << 20), format, alerts_only, false).expect("sink");
-    let mut say = Say::keep();
+    let mut say = Say::keep(false);
     judge_stream(&mut stream, &mut engine, &StopToken::new(), &mut say, |j| {
         let change = match j {
             Judgement::Row(judged, change) => {

@@ -194,6 +194,10 @@ pub struct SourceArgs {
     /// Do not ask a live vehicle for message streams.
     #[arg(long)]
     pub no_request: bool,
+    /// Say every problem in the input with its place (byte, line), not the first of each
+    /// kind and a count of the rest.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
     /// End a live link after it has been down this many seconds (`forever`: never).
     /// Default: `forever` for `tail` and `watch`, 10 for the others.
     #[arg(long, value_name = "SECONDS", value_parser = parse::reconnect_for)]

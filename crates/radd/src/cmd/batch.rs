@@ -20,7 +20,7 @@ use radd_core::judge::window::{Alert, AlertState, SeverityFilter};
 use radd_core::source::sniff;
 use radd_core::telemetry::Phase;
 use radd_core::text::sanitize;
-use radd_tui::format::fmt_t;
+use radd_tui::format::{count, fmt_t};
 
 use super::outcome::{EXIT_ALERT, EXIT_ERROR, Outcome};
 use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, judge_stream, open_stream};
@@ -212,7 +212,7 @@ fn judge_log(path: &Path, args: &CheckArgs, cfg: &EngineConfig, stop: &StopToken
         Ok(s) => s,
         Err(e) => return failed(format!("{e:#}"), Vec::new()),
     };
-    let mut say = Say::keep();
+    let mut say = Say::keep(args.src.verbose);
     let records = Vec::new();
     let sink = Sink::new(records, Format::Jsonl, args.alerts_only, false);
     let mut sink = match sink {
@@ -372,8 +372,8 @@ fn log_line(r: &LogReport) -> String {
     let alerts = match f.alerts.len() {
         0 => "no alert".to_string(),
         n => format!(
-            "{n} alert{}: {}",
-            if n == 1 { "" } else { "s" },
+            "{}: {}",
+            count(n as u64, "alert", "alerts"),
             f.alerts
                 .iter()
                 .map(|(a, _)| alert_words(a))

@@ -36,7 +36,7 @@ pub fn run(args: &RowsArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     };
     // The CSV header goes out with the first row: a source with no rows prints nothing.
     let mut header = args.format == RowsFormat::Csv;
-    let mut say = Say::stderr();
+    let mut say = Say::stderr(args.src.verbose);
     for_each_row(
         &mut stream,
         stop,

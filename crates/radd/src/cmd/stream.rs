@@ -14,6 +14,7 @@ use radd_core::stream::{Note, RowStream};
 use radd_core::telemetry::AssemblerConfig;
 use radd_core::text::sanitize;
 use radd_core::vehicle::{Vehicle, VehicleKind};
+use radd_tui::format::count;
 
 use crate::cli::SourceArgs;
 
@@ -64,24 +65,36 @@ pub fn is_live(src: &SourceArgs) -> bool {
 
 /// Where what a stream says for people goes: stderr as it happens, or kept with the log
 /// it is about when one run judges many logs at once.
+///
+/// Input damage repeats: a real log can have a thousand stretches of skipped bytes. The
+/// first problem of each kind (its text with the numbers taken out) is said as it
+/// happens, the rest are counted and told in one line at the end — each one in full
+/// with `--verbose`.
 #[derive(Debug, Default)]
 pub struct Say {
     kept: Option<Vec<String>>,
+    verbose: bool,
     /// The vehicle kind last named: said once per kind, however often its facts change.
     said_kind: Option<VehicleKind>,
+    /// Problems by kind, in the order first seen: the first one's text, and how many more.
+    repeats: Vec<(String, String, u64)>,
 }
 
 impl Say {
     /// Lines go to stderr.
-    pub fn stderr() -> Say {
-        Say::default()
+    pub fn stderr(verbose: bool) -> Say {
+        Say {
+            verbose,
+            ..Say::default()
+        }
     }
 
     /// Lines are kept, for [`Say::into_kept`].
-    pub fn keep() -> Say {
+    pub fn keep(verbose: bool) -> Say {
         Say {
             kept: Some(Vec::new()),
-            said_kind: None,
+            verbose,
+            ..Say::default()
         }
     }
 
@@ -97,15 +110,49 @@ impl Say {
         }
     }
 
-    pub fn into_kept(self) -> Vec<String> {
-        self.kept.unwrap_or_default()
+    /// A problem in the input: said if it is the first of its kind (or `--verbose`),
+    /// else counted.
+    pub fn problem(&mut self, text: &str) {
+        if self.verbose {
+            self.line(text);
+            return;
+        }
+        let kind: String = text
+            .split(|c: char| c.is_ascii_digit())
+            .filter(|part| !part.is_empty())
+            .collect::<Vec<_>>()
+            .join("#");
+        match self.repeats.iter_mut().find(|(k, _, _)| *k == kind) {
+            Some((_, _, more)) => *more += 1,
+            None => {
+                self.repeats.push((kind, text.to_string(), 0));
+                self.line(text);
+            }
+        }
+    }
+
+    /// One line per kind of problem that repeated: how many more there were.
+    pub fn repeats(&mut self) {
+        for (_, first, more) in std::mem::take(&mut self.repeats) {
+            if more > 0 {
+                self.line(&format!(
+                    "{} like \"{first}\" (--verbose lists each)",
+                    count(more, "more problem", "more problems")
+                ));
+            }
+        }
+    }
+
+    pub fn into_kept(mut self) -> Vec<String> {
+        self.repeats();
+        self.kept.take().unwrap_or_default()
     }
 }
 
 /// What the stream says besides rows.
 pub fn report_note(note: &Note, say: &mut Say) {
     match note {
-        Note::Problem(p) => say.line(&p.to_string()),
+        Note::Problem(p) => say.problem(&p.to_string()),
         Note::Connected(peer) => say.line(&format!("connected to {peer}")),
         Note::Gap(reason) => say.line(&format!("gap in the stream: {reason}")),
         Note::Silence(s, _) => say.line(&s.describe()),
@@ -152,6 +199,7 @@ pub fn armed_evidence_lines(stream: &RowStream) -> Vec<String> {
 
 /// The line every streaming command ends with.
 pub fn summary(stream: &RowStream, say: &mut Say) {
+    say.repeats();
     for line in armed_evidence_lines(stream) {
         say.line(&line);
     }
@@ -159,7 +207,7 @@ pub fn summary(stream: &RowStream, say: &mut Say) {
     let c = stream.clock_stats();
     let mut clocks = Vec::new();
     if c.reboots > 0 {
-        clocks.push(format!("{} reboots", c.reboots));
+        clocks.push(count(c.reboots, "reboot", "reboots"));
     }
     if c.vehicle_outliers > 0 {
         clocks.push(format!(

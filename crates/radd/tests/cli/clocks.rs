@@ -149,7 +149,7 @@ fn a_reboot_between_two_flights_is_believed_once() {
         return;
     };
     let (got, stderr) = rows_by_t(path_str(&log));
-    assert!(stderr.contains("; 1 reboots"), "{stderr}");
+    assert!(stderr.contains("; 1 reboot)"), "{stderr}");
     let boots: Vec<u64> = got.values().map(|r| r["boot"].as_u64().unwrap()).collect();
     let first_new = boots.iter().position(|&b| b == 1).unwrap();
     assert!(boots[..first_new].iter().all(|&b| b == 0));

@@ -68,3 +68,43 @@ fn a_real_quad_breaks_only_the_rules_an_expert_agrees_with() {
         );
     }
 }
+
+#[test]
+fn repeated_damage_is_one_line_with_a_count_and_every_offset_with_verbose() {
+    let log = crate::common::fixtures().join("real/dronekit-copter-flight.tlog");
+    let stderr_of = |verbose: bool| {
+        let mut cmd = crate::radd();
+        cmd.arg("check").arg(&log).arg("--alerts-only");
+        if verbose {
+            cmd.arg("--verbose");
+        }
+        let out = cmd.output().expect("radd runs");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let quiet = stderr_of(false);
+    let skipped: Vec<&str> = quiet
+        .lines()
+        .filter(|l| l.contains("that are not tlog records"))
+        .collect();
+    // The first stretch as found, then one line counting the rest.
+    assert_eq!(skipped.len(), 2, "{quiet}");
+    assert!(
+        skipped[0].contains(": byte 66: skipped 21 bytes"),
+        "{quiet}"
+    );
+    let more: u64 = skipped[1]
+        .strip_prefix("radd: ")
+        .and_then(|l| l.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("a count: {}", skipped[1]));
+    assert!(skipped[1].contains("more problems like") && skipped[1].contains("--verbose"));
+    let verbose = stderr_of(true);
+    let every = verbose
+        .lines()
+        .filter(|l| l.contains("that are not tlog records") && l.contains(": byte "))
+        .count() as u64;
+    assert_eq!(every, more + 1, "--verbose says each one");
+    assert!(!verbose.contains("more problems like"));
+    // The summary's own count agrees with what was listed.
+    assert!(quiet.contains(&format!("{every} bad CRC")), "{quiet}");
+}
