@@ -31,7 +31,7 @@ pub struct Sink<W: Write> {
 }
 
 enum Out<W: Write> {
-    Table(W),
+    Table(table::TableOut<W>),
     Jsonl(json::JsonlOut<W>),
     Csv(Box<csv::CsvOut<W>>),
 }
@@ -43,7 +43,13 @@ impl<W: Write> Sink<W> {
     /// `out` cannot be written.
     pub fn new(out: W, format: Format, alerts_only: bool, live: bool) -> io::Result<Sink<W>> {
         let out = match format {
-            Format::Table => Out::Table(out),
+            Format::Table => {
+                let mut table = table::TableOut::new(out);
+                if !alerts_only {
+                    table.header()?;
+                }
+                Out::Table(table)
+            }
             Format::Jsonl => Out::Jsonl(json::JsonlOut::new(out)),
             Format::Csv => {
                 let mut csv = csv::CsvOut::new(out);
@@ -76,7 +82,7 @@ impl<W: Write> Sink<W> {
     /// The last CSV records cannot be written.
     pub fn into_inner(self) -> io::Result<W> {
         match self.out {
-            Out::Table(out) => Ok(out),
+            Out::Table(table) => Ok(table.into_inner()),
             Out::Jsonl(out) => Ok(out.into_inner()),
             Out::Csv(csv) => csv.into_inner(),
         }
@@ -91,7 +97,7 @@ impl<W: Write> Sink<W> {
                     judged: j,
                     file: self.file.as_deref(),
                 })?,
-                Out::Table(out) => table::write_judged_line(out, j)?,
+                Out::Table(table) => table.judged(j)?,
                 Out::Csv(csv) => csv.judged(j)?,
             }
         }
@@ -112,7 +118,7 @@ impl<W: Write> Sink<W> {
                 }
                 out.write(&line)
             }
-            Out::Table(out) => writeln!(out, "{}", table::alert_line(a, state)),
+            Out::Table(table) => table.line(&table::alert_line(a, state)),
             Out::Csv(csv) if self.alerts_only => csv.record(&csv::alert_csv_record(a, state)),
             Out::Csv(_) => {
                 eprintln!("radd: {}", table::alert_line(a, state));
@@ -136,7 +142,7 @@ impl<W: Write> Sink<W> {
     /// `out` cannot be written.
     pub fn flush(&mut self) -> io::Result<()> {
         match &mut self.out {
-            Out::Table(out) => out.flush(),
+            Out::Table(table) => table.flush(),
             Out::Jsonl(out) => out.flush(),
             Out::Csv(csv) => csv.flush(),
         }
