@@ -19,7 +19,14 @@ use radd_core::telemetry::derived;
 
 /// Serves `flight` from `from` to `to` s (log time) at 4×, on `port`; `hold`: seconds the
 /// connection then stays open and silent.
-fn serve(flight: &Path, port: &str, from: &str, to: &str, hold: &str, log: &Path) -> Running {
+pub(crate) fn serve(
+    flight: &Path,
+    port: &str,
+    from: &str,
+    to: &str,
+    hold: &str,
+    log: &Path,
+) -> Running {
     peer(
         &[
             "serve",

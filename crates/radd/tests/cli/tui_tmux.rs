@@ -343,26 +343,16 @@ time.sleep(1)
 conn.close()
 "#;
 
-#[test]
-#[ignore = "needs tmux and pymavlink"]
-fn tail_a_pymavlink_server_while_the_flight_plays() {
-    if !have_tmux() {
-        return;
-    }
-    if let Err(why) = live_tcp_supported() {
-        panic!("radd cannot open a tcp: link: {why}");
-    }
-    if !common::pymavlink_available() {
-        return;
-    }
+/// pymavlink serving a fixture flight on a TCP port of its choosing, `speed` times as fast
+/// as it was flown; the directory holding the port file goes with it.
+fn pymavlink_server(fixture: &str, speed: u32) -> (std::process::Child, u16, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("tempdir");
     let port_file = dir.path().join("port");
-    let fixture = common::fixtures().join("sitl/normal_01.tlog");
-    let mut server = Command::new("python3")
+    let server = Command::new("python3")
         .args(["-c", PYMAVLINK_SERVER])
-        .arg(&fixture)
+        .arg(common::fixtures().join(fixture))
         .arg(&port_file)
-        .arg("15")
+        .arg(speed.to_string())
         .spawn()
         .expect("python3");
     let t0 = Instant::now();
@@ -375,6 +365,50 @@ fn tail_a_pymavlink_server_while_the_flight_plays() {
         assert!(t0.elapsed() < Duration::from_secs(10), "server port");
         std::thread::sleep(Duration::from_millis(50));
     };
+    (server, port, dir)
+}
+
+#[test]
+#[ignore = "needs tmux and pymavlink"]
+fn tail_rings_the_bell_when_an_alert_is_raised_live_unless_told_not_to() {
+    if !have_tmux() || !common::pymavlink_available() {
+        return;
+    }
+    for (tag, flag, rings) in [("bell", "", "1"), ("nobell", " --no-bell", "0")] {
+        let (mut server, port, _dir) = pymavlink_server("sitl/motor_failure_crash_01.tlog", 15);
+        let s = Session::start_sized(
+            tag,
+            &shell(&format!("tail tcp:127.0.0.1:{port}{flag}")),
+            80,
+            24,
+        );
+        // The motor fails 78 s into the flight: about 5 s at 15x speed.
+        let screen = s.wait_for("the crash's alert", |screen| screen.contains("ALERT"));
+        assert_eq!(
+            s.display("#{window_bell_flag}"),
+            rings,
+            "bell flag{flag}:\n{screen}"
+        );
+        s.keys(&["q"]);
+        assert!(s.wait_exit().contains("radd-exit=0"));
+        let _ = server.kill();
+        let _ = server.wait();
+    }
+}
+
+#[test]
+#[ignore = "needs tmux and pymavlink"]
+fn tail_a_pymavlink_server_while_the_flight_plays() {
+    if !have_tmux() {
+        return;
+    }
+    if let Err(why) = live_tcp_supported() {
+        panic!("radd cannot open a tcp: link: {why}");
+    }
+    if !common::pymavlink_available() {
+        return;
+    }
+    let (mut server, port, _dir) = pymavlink_server("sitl/normal_01.tlog", 15);
     let s = Session::start("tailtcp", &shell(&format!("tail tcp:127.0.0.1:{port}")));
     let first = s.wait_for("rows from the link", |s| {
         header_rows(s).is_some_and(|n| n >= 5)
@@ -831,4 +865,69 @@ fn killing_the_pane_ends_tail() {
         );
         std::thread::sleep(Duration::from_millis(100));
     }
+}
+
+#[test]
+#[ignore = "needs tmux and pymavlink"]
+fn tail_comes_back_after_a_20_s_outage_with_both_sides_intact_and_no_false_anomaly() {
+    if !have_tmux() || !common::pymavlink_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let flight = common::fixtures().join("sitl/normal_01.tlog");
+    let port = common::free_port().to_string();
+    // The link drops half-way through the row of 60 s …
+    let mut first =
+        crate::reconnect::serve(&flight, &port, "30", "60.5", "0", &dir.path().join("a.err"));
+    let s = Session::start_sized(
+        "outage",
+        &shell(&format!("tail tcp:127.0.0.1:{port}")),
+        80,
+        24,
+    );
+    assert!(first.wait(Duration::from_secs(30)).success());
+    let down = s.wait_for("the link to be seen down", |scr| {
+        scr.contains("reconnecting")
+    });
+    let before = header_rows(&down).unwrap_or(0);
+    assert!(before >= 25, "rows 30–60 s of the flight:\n{down}");
+    // … and comes back 20 s later, the vehicle 20 s further on.
+    std::thread::sleep(Duration::from_secs(20));
+    let still = s.capture();
+    assert!(still.contains("reconnecting"), "{still}");
+    let mut second = crate::reconnect::serve(
+        &flight,
+        &port,
+        "80.5",
+        "110",
+        "0",
+        &dir.path().join("b.err"),
+    );
+    let back = s.wait_for("rows after the outage", |scr| {
+        header_rows(scr).is_some_and(|n| n >= before + 20)
+    });
+    assert!(!back.contains("reconnecting"), "{back}");
+    assert!(second.wait(Duration::from_secs(40)).success());
+    // Both sides of the seam are there: the last whole row before the drop, the first
+    // after the return.
+    for t in ["0:59.0", "1:22.0"] {
+        s.keys(&[":"]);
+        for c in t.chars() {
+            s.keys(&[&c.to_string()]);
+        }
+        s.keys(&["Enter"]);
+        let scr = s.wait_for(&format!("row {t}"), |scr| {
+            scr.lines()
+                .find(|l| l.starts_with('▶'))
+                .is_some_and(|l| l.contains(t))
+        });
+        assert!(!selected_line(&scr).contains('!'), "{scr}");
+    }
+    // Only anomalous rows: there are none, the seam's included (the outage itself is a
+    // silence alert, not an anomalous row), as in the file of this normal flight.
+    s.keys(&["o"]);
+    let only = s.wait_for("the filter", |scr| scr.contains("FILTER anomalous"));
+    assert!(only.contains("FILTER anomalous: 0 of"), "{only}");
+    s.keys(&["q"]);
+    assert!(s.wait_exit().contains("radd-exit=0"));
 }
