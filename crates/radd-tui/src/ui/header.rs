@@ -187,15 +187,19 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
     if let Some(by) = sel.and_then(|j| j.row.armed_by).filter(|b| !b.is_direct()) {
         rest.push_str(&format!(" │ armed: {by}"));
     }
-    let anomalous = app.anomalous_rows();
-    rest.push_str(&format!(
-        " │ {anomalous} anomalous {}",
-        if anomalous == 1 { "row" } else { "rows" }
-    ));
+    // Frozen or following before the count: at 60 columns the count is what is cut.
     if app.frozen() {
         rest.push_str(&format!(" │ FROZEN +{} new", app.waiting_behind_freeze()));
     } else if app.mode == Mode::Live && app.following() {
         rest.push_str(" │ following");
     }
+    rest.push_str(&format!(
+        " │ {}",
+        count(
+            app.anomalous_rows() as u64,
+            "anomalous row",
+            "anomalous rows"
+        )
+    ));
     put(buf, x, y, &rest, right.saturating_sub(x), hs);
 }

@@ -758,28 +758,30 @@ fn the_problems_view_lists_damaged_input_and_the_header_keeps_its_count() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("damaged.tlog");
     std::fs::write(&path, &data).expect("write");
-    let s = Session::start_sized(
-        "problems",
-        &shell(&format!("view {}", path.display())),
-        80,
-        24,
-    );
-    let scr = s.wait_for("the log to load", |s| s.contains("end of log"));
-    let first = scr.lines().next().unwrap_or_default().to_string();
-    assert!(
-        first.contains(" problems (P)") || first.contains(" problem (P)"),
-        "the count is not cut off at 80 columns: {first}"
-    );
-    s.keys(&["P"]);
-    let scr = s.wait_for("the problems view", |scr| {
-        scr.contains(" problems ") && scr.contains("input")
-    });
-    assert!(scr.contains("skipped"), "{scr}");
-    s.keys(&["q"]);
-    let scr = s.wait_for("q to close it", |scr| !scr.contains("input   "));
-    assert!(!scr.contains("radd-exit="), "{scr}");
-    s.keys(&["q"]);
-    assert!(s.wait_exit().contains("radd-exit=0"));
+    for (w, h) in [(80u16, 24u16), (60, 15)] {
+        let s = Session::start_sized(
+            &format!("problems{w}"),
+            &shell(&format!("view {}", path.display())),
+            w,
+            h,
+        );
+        let scr = s.wait_for("the log to load", |s| s.contains("end of log"));
+        let first = scr.lines().next().unwrap_or_default().to_string();
+        assert!(
+            first.contains(" problems (P)") || first.contains(" problem (P)"),
+            "the count is not cut off at {w} columns: {first}"
+        );
+        s.keys(&["P"]);
+        let scr = s.wait_for("the problems view", |scr| {
+            scr.contains(" problems ") && scr.contains("input")
+        });
+        assert!(scr.contains("skipped"), "{scr}");
+        s.keys(&["q"]);
+        let scr = s.wait_for("q to close it", |scr| !scr.contains("input   "));
+        assert!(!scr.contains("radd-exit="), "{scr}");
+        s.keys(&["q"]);
+        assert!(s.wait_exit().contains("radd-exit=0"));
+    }
 }
 
 #[test]
@@ -792,52 +794,54 @@ fn after_freezing_g_goes_to_the_newest_row_and_follows() {
     let data = std::fs::read(&fixture).expect("fixture");
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("growing.tlog");
-    let half = data.len() / 2;
-    std::fs::write(&path, &data[..half]).expect("write");
-    let s = Session::start_sized(
-        "freeze",
-        &shell(&format!("tail {}", path.display())),
-        80,
-        24,
-    );
-    s.wait_for("first rows", |s| {
-        header_rows(s).is_some_and(|n| n > 0) && s.contains("following")
-    });
-    s.keys(&["f"]);
-    let frozen = s.wait_for("the freeze", |s| s.contains("FROZEN"));
-    let held = selected_line(&frozen).to_string();
-    {
-        use std::io::Write;
-        let mut f = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&path)
-            .expect("append");
-        f.write_all(&data[half..]).expect("append");
+    for (w, h) in [(80u16, 24u16), (60, 15)] {
+        let half = data.len() / 2;
+        std::fs::write(&path, &data[..half]).expect("write");
+        let s = Session::start_sized(
+            &format!("freeze{w}"),
+            &shell(&format!("tail {}", path.display())),
+            w,
+            h,
+        );
+        s.wait_for("first rows", |s| {
+            header_rows(s).is_some_and(|n| n > 0) && s.contains("following")
+        });
+        s.keys(&["f"]);
+        let frozen = s.wait_for("the freeze", |s| s.contains("FROZEN"));
+        let held = selected_line(&frozen).to_string();
+        {
+            use std::io::Write;
+            let mut f = std::fs::OpenOptions::new()
+                .append(true)
+                .open(&path)
+                .expect("append");
+            f.write_all(&data[half..]).expect("append");
+        }
+        let scr = s.wait_for("rows behind the freeze", |s| {
+            s.contains("FROZEN +") && !s.contains("FROZEN +0 ")
+        });
+        assert_eq!(selected_line(&scr), held, "the frozen view holds");
+        // A followed log's last row waits for more data, so the newest row is the one
+        // before it.
+        let rows = common::rows_of(&fixture);
+        let n = rows.len() - 1;
+        let newest = fmt_t(rows[n - 1].t);
+        s.wait_for("every row read", |s| {
+            header_rows(s).is_some_and(|r| r >= n as u64)
+        });
+        s.keys(&["G"]);
+        let scr = s.wait_for(&format!("G to go to the newest row, {newest}"), |s| {
+            s.lines()
+                .find(|l| l.starts_with('▶'))
+                .is_some_and(|l| l.contains(&newest))
+        });
+        assert!(
+            scr.contains("following") && !scr.contains("FROZEN"),
+            "{scr}"
+        );
+        s.keys(&["q"]);
+        assert!(s.wait_exit().contains("radd-exit=0"));
     }
-    let scr = s.wait_for("rows behind the freeze", |s| {
-        s.contains("FROZEN +") && !s.contains("FROZEN +0 ")
-    });
-    assert_eq!(selected_line(&scr), held, "the frozen view holds");
-    // A followed log's last row waits for more data, so the newest row is the one
-    // before it.
-    let rows = common::rows_of(&fixture);
-    let n = rows.len() - 1;
-    let newest = fmt_t(rows[n - 1].t);
-    s.wait_for("every row read", |s| {
-        header_rows(s).is_some_and(|r| r >= n as u64)
-    });
-    s.keys(&["G"]);
-    let scr = s.wait_for(&format!("G to go to the newest row, {newest}"), |s| {
-        s.lines()
-            .find(|l| l.starts_with('▶'))
-            .is_some_and(|l| l.contains(&newest))
-    });
-    assert!(
-        scr.contains("following") && !scr.contains("FROZEN"),
-        "{scr}"
-    );
-    s.keys(&["q"]);
-    assert!(s.wait_exit().contains("radd-exit=0"));
 }
 
 #[test]
