@@ -12,7 +12,9 @@ use crate::keymap::{self, Action};
 use crate::layout::{self, Screen};
 
 use radd_core::judge::matrix::{Cell, Judged};
-use radd_core::judge::window::{Alert, Change, MAX_WINDOW, Window, WindowConfig, alerts_over};
+use radd_core::judge::window::{
+    Alert, AlertKind, Change, MAX_WINDOW, Window, WindowConfig, alerts_over, summarise,
+};
 use radd_core::source::live::{LinkHandle, LinkStatus};
 use radd_core::telemetry::Phase;
 use radd_core::telemetry::watchdog::Silence;
@@ -521,8 +523,18 @@ impl App {
                 end: a.end.map_or(self.dropped + flags.len() as u64, at),
                 alert: a,
             })
-            .collect();
+            .collect::<Vec<_>>();
         self.alerts = spans;
+        // What each alert says in words, from its rows, as `check` says it. A silence
+        // has no rows to speak for it.
+        let first = self.dropped;
+        for span in &mut self.alerts {
+            if span.alert.kind == AlertKind::Window {
+                let from = span.onset.saturating_sub(first) as usize;
+                let to = (span.end.saturating_sub(first) as usize).min(self.rows.len());
+                summarise(&mut span.alert, self.rows.range(from.min(to)..to));
+            }
+        }
     }
 
     // ---- the frame ----

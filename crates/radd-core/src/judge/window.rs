@@ -552,6 +552,20 @@ fn sync_summary(alert: &mut Alert, summary: &Summary) {
     }
 }
 
+/// Gives an alert computed from bare verdicts ([`alerts_over`]) its summary, quotes and
+/// severity, from the judged rows of its span (onset to end) — what the alert would have
+/// said had the window been fed those rows ([`Window::push_judged`]).
+pub fn summarise<'a>(alert: &mut Alert, span: impl IntoIterator<Item = &'a Judged>) {
+    let mut summary = Summary::default();
+    for j in span {
+        summary.add_texts(&j.row.events);
+        if j.decision.anomalous() {
+            summary.add(&summary::findings(j));
+        }
+    }
+    sync_summary(alert, &summary);
+}
+
 /// Counts reasons without allocating a key for one already counted: the TUI recomputes
 /// every alert of an hour-long log when its threshold slider moves.
 fn count_reasons(map: &mut BTreeMap<String, usize>, reasons: &[&str]) {

@@ -146,28 +146,9 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
         );
         x = put(buf, x, y, " │ ", right.saturating_sub(x), hs);
     }
-    let n = app.alerts().len();
-    let (alert_text, alert_style) = match app.alert_at(app.selected()) {
-        Some(k) => (
-            format!("▲ ALERT {}/{n} here", k + 1),
-            if theme.mono {
-                hs.add_modifier(Modifier::BOLD)
-            } else {
-                hs.fg(theme.ui.alert).add_modifier(Modifier::BOLD)
-            },
-        ),
-        None => match app.alerts().last() {
-            Some(a) if a.alert.end.is_none() && app.mode == Mode::Live => (
-                format!("▲ ALERT open since {}", fmt_t(a.alert.start)),
-                hs.add_modifier(Modifier::BOLD),
-            ),
-            _ if n == 0 => ("no alert".to_string(), hs),
-            _ => (format!("{n} alert{}", if n == 1 { "" } else { "s" }), hs),
-        },
-    };
-    x = put(buf, x, y, &alert_text, right.saturating_sub(x), alert_style);
     // What the judging rests on, where it is not the usual: a vehicle that is not a
-    // multirotor, an armed state the autopilot did not state outright.
+    // multirotor, an armed state the autopilot did not state outright. Then frozen or
+    // following: at 60 columns what comes after is what is cut.
     let mut rest = String::new();
     if let Some(v) = app
         .vehicle()
@@ -179,27 +160,64 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
             .or_else(|| v.mav_type_name())
             .unwrap_or_default();
         rest.push_str(&format!(
-            " │ {} ({}): no copter rules",
+            "{} ({}): no copter rules │ ",
             sanitize(&name),
             v.kind
         ));
     }
     if let Some(by) = sel.and_then(|j| j.row.armed_by).filter(|b| !b.is_direct()) {
-        rest.push_str(&format!(" │ armed: {by}"));
+        rest.push_str(&format!("armed: {by} │ "));
     }
-    // Frozen or following before the count: at 60 columns the count is what is cut.
     if app.frozen() {
-        rest.push_str(&format!(" │ FROZEN +{} new", app.waiting_behind_freeze()));
+        rest.push_str(&format!("FROZEN +{} new │ ", app.waiting_behind_freeze()));
     } else if app.mode == Mode::Live && app.following() {
-        rest.push_str(" │ following");
+        rest.push_str("following │ ");
     }
-    rest.push_str(&format!(
-        " │ {}",
-        count(
-            app.anomalous_rows() as u64,
-            "anomalous row",
-            "anomalous rows"
-        )
-    ));
-    put(buf, x, y, &rest, right.saturating_sub(x), hs);
+    x = put(buf, x, y, &rest, right.saturating_sub(x), hs);
+    // Last, as long as the width allows: the alert of the selected row (or the one open
+    // live) told by its summary, as `check` tells it; else the counts.
+    let n = app.alerts().len();
+    let alert_style = if theme.mono {
+        hs.add_modifier(Modifier::BOLD)
+    } else {
+        hs.fg(theme.ui.alert).add_modifier(Modifier::BOLD)
+    };
+    let (alert_text, alert_style) = match app.alert_at(app.selected()) {
+        Some(k) => (
+            alert_words(&format!("▲ ALERT {}/{n}", k + 1), &app.alerts()[k].alert),
+            alert_style,
+        ),
+        None => match app.alerts().last() {
+            Some(a) if a.alert.end.is_none() && app.mode == Mode::Live => (
+                alert_words(
+                    &format!("▲ ALERT open since {}", fmt_t(a.alert.start)),
+                    &a.alert,
+                ),
+                alert_style,
+            ),
+            _ => (
+                format!(
+                    "{} │ {}",
+                    if n == 0 {
+                        "no alert".to_string()
+                    } else {
+                        count(n as u64, "alert", "alerts")
+                    },
+                    count(
+                        app.anomalous_rows() as u64,
+                        "anomalous row",
+                        "anomalous rows"
+                    )
+                ),
+                hs,
+            ),
+        },
+    };
+    put(buf, x, y, &alert_text, right.saturating_sub(x), alert_style);
+}
+
+/// `head`, the alert's severity and its summary (its most frequent reason when it has
+/// none, as a silence has not).
+fn alert_words(head: &str, a: &radd_core::judge::window::Alert) -> String {
+    format!("{head} {}: {}", a.severity.name(), sanitize(&a.headline()))
 }

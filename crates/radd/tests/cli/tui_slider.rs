@@ -147,3 +147,51 @@ fn every_slider_step_counts_the_silence_of_a_vehicle_gone_quiet() {
     };
     slider_agrees_with_check(&log, Some(&common::builtin_model()));
 }
+
+/// What `radd check` says of each alert (as it ended): severity and summary.
+fn check_summaries(flight: &Path) -> Vec<(String, Vec<String>)> {
+    let out = crate::radd()
+        .args([
+            "check",
+            path_str(flight),
+            "--format",
+            "jsonl",
+            "--alerts-only",
+        ])
+        .output()
+        .unwrap();
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|l| l["type"] == "alert" && l["state"] != "raised")
+        .map(|l| {
+            let summary = l["summary"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|s| s.as_str().unwrap().to_string())
+                .collect();
+            (l["severity"].as_str().unwrap().to_string(), summary)
+        })
+        .collect()
+}
+
+#[test]
+fn the_screen_tells_each_alert_in_the_words_and_severity_check_does() {
+    for flight in [
+        "sitl/motor_failure_crash_01.tlog",
+        "sitl/baro_failure_01.tlog",
+    ] {
+        let path = common::fixtures().join(flight);
+        let app = viewed(&path, None);
+        let screen: Vec<(String, Vec<String>)> = app
+            .alerts()
+            .iter()
+            .map(|a| (a.alert.severity.name().to_string(), a.alert.summary.clone()))
+            .collect();
+        let check = check_summaries(&path);
+        assert!(!check.is_empty(), "{flight} alerts");
+        assert_eq!(screen, check, "{flight}");
+    }
+}
