@@ -270,6 +270,18 @@ impl<R: Read> CsvReader<R> {
             let Some(col) = self.columns.get(i) else {
                 break;
             };
+            // Numbers, nearly every field of every row, straight from the bytes; anything
+            // else, and a number the fast path refuses, takes the path below.
+            if let Column::Field(f, scale) = col {
+                match fast_float2::parse::<f64, _>(raw.trim_ascii()) {
+                    Ok(v) if v.is_finite() => {
+                        row.set(*f, v * scale);
+                        continue;
+                    }
+                    _ if raw.trim_ascii().is_empty() => continue,
+                    _ => {}
+                }
+            }
             let text = match std::str::from_utf8(raw) {
                 Ok(valid) => std::borrow::Cow::Borrowed(valid),
                 Err(_) => String::from_utf8_lossy(raw),
@@ -417,5 +429,55 @@ impl<R: Read + Send> Source for CsvReader<R> {
 
     fn stats(&self) -> SourceStats {
         self.stats.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A number column reads every way of writing a number as std's parser does, and
+    /// refuses what it refuses, whichever path the text takes.
+    #[test]
+    fn numbers_read_as_std_reads_them() {
+        let texts = [
+            "0.5",
+            " 0.5 ",
+            "-1e3",
+            "+2.5",
+            ".5",
+            "1.",
+            "1e-7",
+            "12345678901234567890",
+            "0.1000000000000000055511151231257827",
+            "4.9e-324",
+            "1e309",
+            "inf",
+            "NaN",
+            "x",
+            "1,5",
+            "0x10",
+            "1e",
+            "\u{a0}0.7",
+            "٣",
+        ];
+        let body: String = texts
+            .iter()
+            .enumerate()
+            .map(|(i, t)| format!("{i},\"{t}\"\n"))
+            .collect();
+        let csv = format!("t,roll\n{body}");
+        let mut reader = CsvReader::new("test.csv".into(), csv.as_bytes()).expect("header");
+        let mut got = Vec::new();
+        while let Some(ev) = reader.next_event() {
+            if let Event::Row(row) = ev {
+                got.push(row.get(Field::Roll));
+            }
+        }
+        let want: Vec<Option<f64>> = texts
+            .iter()
+            .map(|t| t.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+            .collect();
+        assert_eq!(got, want);
     }
 }
