@@ -1,5 +1,6 @@
 //! Judging rows: the [`rules`] checked on each row, the five-model [`ensemble`]'s vote, the
-//! decision [`matrix`] combining them, and the alert [`window`]; [`engine`] wires them. A
+//! decision [`matrix`] combining them, and the alert [`window`]; [`engine`] wires them;
+//! [`summary`] says an alert in words and [`signals`] picks what to plot behind it. A
 //! vehicle [`profile`] carries the rules and ensemble learnt on one vehicle.
 
 pub mod engine;
@@ -8,5 +9,6 @@ pub mod matrix;
 pub mod profile;
 pub mod rules;
 pub mod severity;
+pub mod signals;
 pub mod summary;
 pub mod window;

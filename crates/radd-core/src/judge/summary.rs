@@ -207,13 +207,19 @@ pub fn findings(j: &Judged) -> Vec<Finding> {
 fn finding_of(v: &Violation, row: &Row) -> Finding {
     let field = Field::from_name(&v.subject);
     let component = field.map_or(Component::Link, Component::of_field);
-    let scale = v.bound.abs().max(scale_floor(field));
     Finding {
         component,
         severity: v.severity,
-        excess: v.distance / scale,
+        excess: excess(v),
         text: field.map_or_else(|| plain_violation(v, None), |f| phrase(f, v, row)),
     }
+}
+
+/// How far a broken rule is past its bound, relative to the bound: what ranks broken
+/// rules of different units against each other.
+pub fn excess(v: &Violation) -> f64 {
+    let field = Field::from_name(&v.subject);
+    v.distance / v.bound.abs().max(scale_floor(field))
 }
 
 /// Below this a bound is too close to zero to measure excess against (a bound of 0 m
