@@ -55,9 +55,12 @@ impl JudgedRows for VecDeque<Judged> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Signal {
     Field(Field),
-    /// The altitude the position controller aims at: the fused altitude plus its error
-    /// (NAV_CONTROLLER_OUTPUT's error is target minus estimate).
+    /// The altitude above home the position controller aims at: the fused altitude plus
+    /// its error (NAV_CONTROLLER_OUTPUT's error is target minus estimate).
     AltTarget,
+    /// The secondary estimator's (AHRS2) altitude above home: what the fused altitude is
+    /// checked against when a barometer fails or sticks.
+    Ahrs2AboveHome,
 }
 
 impl Signal {
@@ -66,6 +69,7 @@ impl Signal {
         match self {
             Signal::Field(f) => f.name(),
             Signal::AltTarget => "alt_target",
+            Signal::Ahrs2AboveHome => "ahrs2_above_home",
         }
     }
 
@@ -73,7 +77,7 @@ impl Signal {
     pub fn unit(self) -> &'static str {
         match self {
             Signal::Field(f) => display_unit(f.info().unit),
-            Signal::AltTarget => "m",
+            Signal::AltTarget | Signal::Ahrs2AboveHome => "m",
         }
     }
 
@@ -81,7 +85,8 @@ impl Signal {
     pub fn value(self, row: &Row) -> Option<f64> {
         let v = match self {
             Signal::Field(f) => to_display(f.info().unit, row.get(f)?),
-            Signal::AltTarget => row.get(Field::AltMsl)? + row.get(Field::AltError)?,
+            Signal::AltTarget => row.get(Field::RelativeAlt)? + row.get(Field::AltError)?,
+            Signal::Ahrs2AboveHome => row.get(Field::Ahrs2Alt)? - row.get(Field::HomeAlt)?,
         };
         v.is_finite().then_some(v)
     }
@@ -135,7 +140,13 @@ const ATTITUDE: &[Signal] = &[
     F(Field::NavPitch),
 ];
 const HEADING: &[Signal] = &[F(Field::Heading), F(Field::NavBearing)];
-const ALTITUDE: &[Signal] = &[F(Field::AltMsl), Signal::AltTarget, F(Field::Ahrs2Alt)];
+// Above home rather than MSL: before the first fix the MSL fields read 0, which would
+// flatten the flight on the plot.
+const ALTITUDE: &[Signal] = &[
+    F(Field::RelativeAlt),
+    Signal::AltTarget,
+    Signal::Ahrs2AboveHome,
+];
 const VIBRATION: &[Signal] = &[
     F(Field::VibrationX),
     F(Field::VibrationY),
@@ -741,7 +752,7 @@ mod tests {
         row.set(Field::Servo1, 1500.0 + t);
         row.set(Field::Roll, 0.1);
         row.set(Field::NavRoll, 0.0);
-        row.set(Field::AltMsl, 600.0);
+        row.set(Field::RelativeAlt, 20.0);
         row.set(Field::AltError, 2.0);
         let cell = Cell::of(!violations.is_empty(), false, true);
         Judged {
@@ -895,7 +906,13 @@ mod tests {
             .iter()
             .find(|s| s.signal == Signal::AltTarget)
             .unwrap();
-        assert_eq!(target.points[0].1, 602.0, "estimate plus its error");
+        assert_eq!(target.points[0].1, 22.0, "estimate plus its error");
+        assert!(
+            alt.series
+                .iter()
+                .all(|s| s.signal != Signal::Ahrs2AboveHome),
+            "no AHRS2 altitude, no series"
+        );
         assert!(
             s.plots.iter().all(|p| p.id != PlotId::Group(Group::Ekf)),
             "a group with no value in the window is not plotted"

@@ -36,6 +36,10 @@ pub enum Command {
     Demo(DemoArgs),
     /// Judge every row of a log or a live link and report alerts (exit 1 when one was raised).
     Check(CheckArgs),
+    /// Judge a log as `check` does and write one self-contained HTML file: the flight,
+    /// each alert with plots of the signals behind it, a whole-flight overview (exit 1
+    /// when an alert was raised).
+    Report(ReportArgs),
     /// Measure radd on labelled flights: per-row recall, precision, F1, false alarms,
     /// time to alert, and the ablation (rules only, ensemble only, each model alone).
     Eval(EvalArgs),
@@ -261,6 +265,17 @@ pub struct CheckArgs {
     /// counts only those.
     #[arg(long, value_name = "SEVERITY", default_value = "info", value_parser = parse::severity)]
     pub min_severity: Severity,
+}
+
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub src: SourceArgs,
+    #[command(flatten)]
+    pub judge: JudgeArgs,
+    /// Where to write the report (HTML).
+    #[arg(short, long, value_name = "FILE")]
+    pub output: PathBuf,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

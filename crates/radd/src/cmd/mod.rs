@@ -7,6 +7,7 @@ pub mod learn;
 pub mod mine;
 pub mod outcome;
 pub mod replay;
+pub mod report;
 pub mod rows;
 pub mod rules;
 pub mod score;
@@ -37,6 +38,7 @@ pub fn run(cli: Cli, matches: &clap::ArgMatches, stop: &StopToken) -> anyhow::Re
             None => Err(anyhow::anyhow!("internal: no arguments for watch")),
         },
         Command::Check(args) => check::run(&args, stop),
+        Command::Report(args) => report::run(&args, stop),
         Command::Eval(args) => eval::run(&args),
         Command::Rules(RulesCommand::Lint { files }) => Ok(rules::lint(&files)),
         Command::Mine(args) => mine::run(&args),

@@ -1,9 +1,11 @@
 //! How radd writes for machines and people: JSON lines, CSV and one-line tables, and the
 //! [`Sink`] `check` and `watch` write judged rows and alerts through. The JSON schema is
-//! versioned ([`json::JSON_SCHEMA_VERSION`]).
+//! versioned ([`json::JSON_SCHEMA_VERSION`]). `radd report`'s HTML page is [`html`].
 
 pub mod csv;
+pub mod html;
 pub mod json;
+mod svg;
 pub mod table;
 
 use std::io::{self, Write};

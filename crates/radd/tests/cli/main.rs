@@ -21,6 +21,7 @@ mod profiles;
 mod real_quad;
 mod reconnect;
 mod replay_dataflash;
+mod report_html;
 mod rules_check;
 mod rules_latency_flight;
 mod silence;
