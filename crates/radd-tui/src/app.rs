@@ -12,6 +12,7 @@ use crate::keymap::{self, Action};
 use crate::layout::{self, Screen};
 
 use radd_core::judge::matrix::{Cell, Judged};
+use radd_core::judge::signals::{self, DEFAULT_HALF_WIDTH_S, PlotId, Signals};
 use radd_core::judge::window::{Alert, Change, MAX_WINDOW, Window, WindowConfig, alerts_over};
 use radd_core::source::live::{LinkHandle, LinkStatus};
 use radd_core::telemetry::Phase;
@@ -172,6 +173,21 @@ impl Prompt {
     }
 }
 
+/// Shortest and longest stretch of time either side of the selection the plot shows.
+pub const PLOT_HALF_WIDTH_S: std::ops::RangeInclusive<f64> = 5.0..=3_840.0;
+
+/// The plot pane: whether it is shown, which of the verdict's plots, and how wide.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotView {
+    pub shown: bool,
+    /// Which of the selected row's plots, counted from its first (wraps around).
+    pub index: usize,
+    /// A field or group asked for by name (`:plot F`), instead of the verdict's plots.
+    pub pinned: Option<PlotId>,
+    /// Seconds either side of the selected row.
+    pub half_width: f64,
+}
+
 /// What the window needs of a row, kept apart from the row so that recomputing every
 /// alert when the slider moves reads a few bytes a row and allocates nothing per row.
 #[derive(Debug, Clone)]
@@ -272,6 +288,7 @@ pub struct App {
     retry_in: Option<u64>,
     /// The vehicle as the stream last described it.
     vehicle: Option<radd_core::vehicle::Vehicle>,
+    plot: PlotView,
 }
 
 impl App {
@@ -334,6 +351,12 @@ impl App {
             link_handle: opts.link,
             retry_in: None,
             vehicle: None,
+            plot: PlotView {
+                shown: false,
+                index: 0,
+                pinned: None,
+                half_width: DEFAULT_HALF_WIDTH_S,
+            },
         }
     }
 
@@ -531,7 +554,7 @@ impl App {
     /// panes laid out, the table scrolled to the selection. Drawing reads what this leaves.
     pub fn layout(&mut self, area: Rect) {
         self.refresh();
-        self.screen = layout::screen(area, self.dropped > 0);
+        self.screen = layout::screen(area, self.dropped > 0, self.plot.shown);
         self.scroll_to_selection(self.screen.table_body.height as usize);
     }
 
@@ -675,6 +698,94 @@ impl App {
 
     pub fn filter(&self) -> Option<&Filter> {
         self.filter.as_ref()
+    }
+
+    pub fn plot_view(&self) -> &PlotView {
+        &self.plot
+    }
+
+    /// The signals around the selected row for the plot pane, and which of their plots
+    /// it shows: the verdict's ([`signals::for_row`]) or the one asked for by name.
+    pub fn plot_signals(&self) -> Option<(Signals, usize)> {
+        let i = usize::try_from(self.selected.checked_sub(self.dropped)?).ok()?;
+        if i >= self.rows.len() {
+            return None;
+        }
+        let picks = match self.plot.pinned {
+            Some(id) => vec![signals::for_name(&self.rows, i, id.name())?],
+            None => signals::for_row(&self.rows, i, None),
+        };
+        let last_t = self.rows.back().map_or(f64::NAN, |j| j.row.t);
+        let spans = self
+            .alerts
+            .iter()
+            .map(|a| (a.alert.onset, a.alert.end.unwrap_or(last_t)));
+        let s = signals::signals(&self.rows, i, self.plot.half_width, &picks, spans);
+        if s.plots.is_empty() {
+            return None;
+        }
+        let k = self.plot.index % s.plots.len();
+        Some((s, k))
+    }
+
+    fn toggle_plot(&mut self) {
+        self.plot.shown = !self.plot.shown;
+    }
+
+    fn step_plot(&mut self, forward: bool) {
+        if !self.plot.shown {
+            self.status = Some("s shows the plot first".into());
+            return;
+        }
+        // Cycling goes through the verdict's plots: a field asked for by name is let go.
+        if self.plot.pinned.take().is_some() {
+            self.plot.index = 0;
+        }
+        let count = self.plot_signals().map_or(1, |(s, _)| s.plots.len()).max(1);
+        let k = self.plot.index % count;
+        self.plot.index = if forward {
+            (k + 1) % count
+        } else {
+            (k + count - 1) % count
+        };
+    }
+
+    fn zoom(&mut self, factor: f64) {
+        if !self.plot.shown {
+            self.status = Some("s shows the plot first".into());
+            return;
+        }
+        let (lo, hi) = (*PLOT_HALF_WIDTH_S.start(), *PLOT_HALF_WIDTH_S.end());
+        let w = (self.plot.half_width * factor).clamp(lo, hi);
+        if w == self.plot.half_width {
+            self.status = Some(format!("the plot shows ±{lo:.0} s to ±{hi:.0} s"));
+        }
+        self.plot.half_width = w;
+    }
+
+    /// `:plot F`: the field or group F in the plot pane; `:plot` alone goes back to the
+    /// verdict's plots.
+    fn plot_named(&mut self, name: &str) {
+        if name.is_empty() {
+            self.plot.pinned = None;
+            self.plot.index = 0;
+            self.plot.shown = true;
+            return;
+        }
+        match PlotId::from_name(name) {
+            Some(id) => {
+                self.plot.pinned = Some(id);
+                self.plot.shown = true;
+            }
+            None => {
+                let groups: Vec<&str> = signals::Group::ALL.iter().map(|g| g.name()).collect();
+                self.status = Some(format!(
+                    "no field or group {}: a row field (servo1, alt_error, …) or {}",
+                    radd_core::text::sanitize(name),
+                    groups.join(", ")
+                ));
+            }
+        }
     }
 
     /// The input's problems, oldest first (the last [`PROBLEMS_KEPT`]).
@@ -966,11 +1077,12 @@ impl App {
             },
             "rule" | "r" if !needle.is_empty() => self.set_filter(Some(Filter::Rule(needle))),
             "model" | "m" if !needle.is_empty() => self.set_filter(Some(Filter::Model(needle))),
+            "plot" => self.plot_named(&needle),
             _ => match parse_time(text) {
                 Some(t) => self.go_to_time(t),
                 None => {
                     self.status = Some(format!(
-                        "not a time or a filter: {text} (try :1:37, :anomalous, :phase MISN, :rule ID, :model NAME)"
+                        "not a time or a filter: {text} (try :1:37, :anomalous, :phase MISN, :rule ID, :model NAME, :plot FIELD)"
                     ));
                 }
             },
@@ -1191,6 +1303,11 @@ impl App {
                 }
             }
             Action::Problems => self.open(Overlay::Problems),
+            Action::Plot => self.toggle_plot(),
+            Action::NextPlot => self.step_plot(true),
+            Action::PreviousPlot => self.step_plot(false),
+            Action::ZoomIn => self.zoom(0.5),
+            Action::ZoomOut => self.zoom(2.0),
             Action::Freeze => self.toggle_freeze(),
             Action::Reconnect => self.reconnect_now(),
             Action::NextTheme => self.cycle_theme(),

@@ -39,6 +39,13 @@ pub enum Action {
     DetailsUp,
     /// The selected row in full, on the whole screen.
     Describe,
+    /// The plot of the signals behind the selected row's verdict, in place of the details.
+    Plot,
+    NextPlot,
+    PreviousPlot,
+    /// A shorter / longer stretch of time in the plot.
+    ZoomIn,
+    ZoomOut,
     /// The input's problems, with times.
     Problems,
     Freeze,
@@ -169,6 +176,26 @@ pub const KEYMAP: &[Entry] = &[
         keys: "Enter",
         help: "describe the row: rules, votes, alert, messages",
         bindings: &[(code(KeyCode::Enter), A::Describe)],
+    },
+    Entry {
+        keys: "s",
+        help: "plot the verdict's signals",
+        bindings: &[(plain('s'), A::Plot)],
+    },
+    Entry {
+        keys: "c / C",
+        help: "next / previous plot of signals",
+        bindings: &[(plain('c'), A::NextPlot), (plain('C'), A::PreviousPlot)],
+    },
+    Entry {
+        keys: "z / Z",
+        help: "zoom the plot in / out",
+        bindings: &[(plain('z'), A::ZoomIn), (plain('Z'), A::ZoomOut)],
+    },
+    Entry {
+        keys: ":plot F",
+        help: "plot field or group F",
+        bindings: &[],
     },
     Entry {
         keys: "} / {",

@@ -18,6 +18,8 @@ pub struct Screen {
     /// The table's rows: below the title and the "older rows dropped" line.
     pub table_body: Rect,
     pub details: Rect,
+    /// The plot pane, where the details are while it is shown (empty when it is not).
+    pub plot: Rect,
     pub slider: Rect,
     pub timeline: Rect,
     pub help: Rect,
@@ -33,8 +35,8 @@ impl Screen {
 }
 
 /// The panes of `area`; `dropped` says whether the table shows the "older rows dropped"
-/// line above its rows.
-pub fn screen(area: Rect, dropped: bool) -> Screen {
+/// line above its rows, `plot` whether the plot pane takes the details' place.
+pub fn screen(area: Rect, dropped: bool, plot: bool) -> Screen {
     let mut s = Screen {
         area,
         ..Screen::default()
@@ -56,7 +58,12 @@ pub fn screen(area: Rect, dropped: bool) -> Screen {
         let [t, d] = Layout::horizontal([Constraint::Min(60), Constraint::Length(dw)]).areas(body);
         (t, d)
     } else {
-        let dh = (body.height * 2 / 5).clamp(4, 9);
+        // A plot needs more lines than the details to be read: half the body.
+        let dh = if plot {
+            (body.height / 2).max(4)
+        } else {
+            (body.height * 2 / 5).clamp(4, 9)
+        };
         let [t, d] = Layout::vertical([Constraint::Min(4), Constraint::Length(dh)]).areas(body);
         (t, d)
     };
@@ -72,7 +79,11 @@ pub fn screen(area: Rect, dropped: bool) -> Screen {
     s.header = header;
     s.table = table;
     s.table_body = table_body;
-    s.details = details;
+    if plot {
+        s.plot = details;
+    } else {
+        s.details = details;
+    }
     s.slider = slider;
     s.timeline = timeline;
     s.help = help;

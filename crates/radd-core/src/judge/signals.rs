@@ -84,9 +84,16 @@ impl Signal {
     /// The signal's value in a row, in [`Signal::unit`]; `None` when missing.
     pub fn value(self, row: &Row) -> Option<f64> {
         let v = match self {
+            // An output at 0 is not driven (an unused channel), not a motor stopped.
+            Signal::Field(f) if Field::SERVOS.contains(&f) => row.get(f).filter(|us| *us > 0.0)?,
             Signal::Field(f) => to_display(f.info().unit, row.get(f)?),
             Signal::AltTarget => row.get(Field::RelativeAlt)? + row.get(Field::AltError)?,
-            Signal::Ahrs2AboveHome => row.get(Field::Ahrs2Alt)? - row.get(Field::HomeAlt)?,
+            // Only while armed: before, AHRS2 reads 0 until its origin is set, and a row
+            // that averages 0 with the real altitude is hundreds of metres off.
+            Signal::Ahrs2AboveHome if row.armed == Some(true) => {
+                row.get(Field::Ahrs2Alt)? - row.get(Field::HomeAlt)?
+            }
+            Signal::Ahrs2AboveHome => return None,
         };
         v.is_finite().then_some(v)
     }
@@ -767,6 +774,24 @@ mod tests {
                 not_scored: None,
             },
         }
+    }
+
+    #[test]
+    fn unused_outputs_and_an_unsettled_second_estimate_are_not_values() {
+        let mut row = Row::empty(0.0);
+        row.set(Field::Servo5, 0.0);
+        row.set(Field::Ahrs2Alt, 0.0);
+        row.set(Field::HomeAlt, 584.0);
+        row.set(Field::Roll, 0.5);
+        assert_eq!(Signal::Field(Field::Servo5).value(&row), None);
+        assert_eq!(Signal::Ahrs2AboveHome.value(&row), None, "not armed");
+        row.armed = Some(true);
+        row.set(Field::Ahrs2Alt, 604.0);
+        assert_eq!(Signal::Ahrs2AboveHome.value(&row), Some(20.0));
+        assert_eq!(
+            Signal::Field(Field::Roll).value(&row),
+            Some(0.5f64.to_degrees())
+        );
     }
 
     #[test]

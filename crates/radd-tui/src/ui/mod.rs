@@ -1,4 +1,5 @@
-//! Drawing: header, row table, details, window slider, timeline, help line and overlay.
+//! Drawing: header, row table, details or plot, window slider, timeline, help line and
+//! overlay.
 //! Only the rows on screen are drawn, so a frame costs the same for a minute of flight
 //! as for an hour. Every vehicle string is sanitised again here before it reaches the
 //! terminal.
@@ -14,6 +15,7 @@ mod details;
 mod header;
 mod help;
 mod paint;
+mod plot;
 mod slider;
 mod table;
 mod timeline;
@@ -22,6 +24,7 @@ use describe::{describe_lines, draw_overlay, problem_lines};
 use details::draw_details;
 use header::draw_header;
 use help::{draw_help_line, draw_help_overlay, help_lines, help_rect};
+use plot::draw_plot;
 use slider::draw_slider;
 use table::draw_table;
 use timeline::draw_timeline;
@@ -88,7 +91,11 @@ pub fn draw(f: &mut Frame, app: &App) {
     }
     draw_header(buf, screen.header, app, theme);
     draw_table(buf, screen.table, screen.table_body, app, theme);
-    draw_details(buf, screen.details, app, theme, screen.wide);
+    if screen.plot.height > 0 {
+        draw_plot(buf, screen.plot, app, theme, screen.wide);
+    } else {
+        draw_details(buf, screen.details, app, theme, screen.wide);
+    }
     draw_slider(buf, screen.slider, app, theme);
     draw_timeline(buf, screen.timeline, app, theme);
     draw_help_line(buf, screen.help, app, theme);

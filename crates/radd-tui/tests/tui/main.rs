@@ -7,4 +7,5 @@ mod common;
 
 mod soak;
 mod tui_feed;
+mod tui_plot;
 mod tui_snapshots;
