@@ -832,3 +832,103 @@ fn killing_the_pane_ends_tail() {
         std::thread::sleep(Duration::from_millis(100));
     }
 }
+
+#[test]
+#[ignore = "needs tmux"]
+fn the_plot_pane_opens_cycles_zooms_and_plots_a_field_by_name_at_80x24() {
+    if !have_tmux() {
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/motor_failure_crash_01.tlog");
+    let s = Session::start_sized(
+        "plot",
+        &shell(&format!("view {}", fixture.display())),
+        80,
+        24,
+    );
+    s.wait_for("the log to load", |s| s.contains("end of log"));
+    s.keys(&["g", "e", "s"]);
+    let screen = s.wait_for("s to show the verdict's first plot", |scr| {
+        scr.contains("verdict 1/")
+    });
+    assert!(screen.contains('┃'), "a cursor at the row:\n{screen}");
+    s.keys(&["c"]);
+    s.wait_for("c to show the next plot", |scr| scr.contains("verdict 2/"));
+    s.keys(&["C", "C"]);
+    let last = s.wait_for("C to go back round to the last plot", |scr| {
+        scr.lines().any(|l| {
+            l.contains("verdict ") && !l.contains("verdict 1/") && !l.contains("verdict 2/")
+        })
+    });
+    assert!(!last.contains("verdict 1/"), "{last}");
+    s.keys(&["z"]);
+    s.wait_for("z to zoom in to ±30 s", |scr| scr.contains("±30 s"));
+    s.keys(&["Z", "Z"]);
+    s.wait_for("Z twice to zoom out to ±120 s", |scr| {
+        scr.contains("±120 s")
+    });
+    s.keys(&[":", "plot servo3", "Enter"]);
+    let picked = s.wait_for(":plot servo3 to plot that field", |scr| {
+        scr.contains("picked 1/1: servo3 (us)")
+    });
+    assert!(picked.contains("━ servo3"), "its legend:\n{picked}");
+    s.keys(&[":", "plot no_such_field", "Enter"]);
+    s.wait_for("an unknown name said so", |scr| {
+        scr.contains("no field or group")
+    });
+    s.keys(&["s"]);
+    s.wait_for("s to hide the plot", |scr| !scr.contains("servo3 (us)"));
+    s.keys(&["q"]);
+    let screen = s.wait_exit();
+    assert!(screen.contains("radd-exit=0"), "{screen}");
+}
+
+/// The two times at the ends of the plot's legend line.
+fn plot_ends(screen: &str) -> Option<String> {
+    screen
+        .lines()
+        .find(|l| l.contains(" … ") && l.contains('━'))
+        .map(|l| {
+            l.trim()
+                .rsplit("  ")
+                .next()
+                .unwrap_or_default()
+                .trim()
+                .to_string()
+        })
+}
+
+#[test]
+#[ignore = "needs tmux"]
+fn in_tail_the_plot_moves_with_the_newest_row() {
+    if !have_tmux() {
+        return;
+    }
+    let fixture = common::fixtures().join("sitl/normal_01.tlog");
+    let data = std::fs::read(&fixture).expect("fixture");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("growing.tlog");
+    let chunk = data.len() / 4;
+    std::fs::write(&path, &data[..chunk]).expect("write");
+    let s = Session::start("tailplot", &shell(&format!("tail {}", path.display())));
+    s.wait_for("first rows", |s| header_rows(s).is_some_and(|n| n > 10));
+    s.keys(&["s"]);
+    let first = s.wait_for("the plot", |scr| plot_ends(scr).is_some());
+    let ends0 = plot_ends(&first).unwrap_or_default();
+    {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .expect("append");
+        f.write_all(&data[chunk..2 * chunk]).expect("append");
+        f.flush().expect("flush");
+    }
+    let later = s.wait_for("the plot to move on", |scr| {
+        plot_ends(scr).is_some_and(|e| e != ends0)
+    });
+    assert!(later.contains("following"), "{later}");
+    s.keys(&["q"]);
+    let screen = s.wait_exit();
+    assert!(screen.contains("radd-exit=0"), "{screen}");
+}
