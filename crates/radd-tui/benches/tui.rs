@@ -7,7 +7,7 @@
 //! they will weigh with the engine; one open benchmark and the memory figure use the real
 //! engine (built-in rules and model) instead.
 //!
-//! Targets: one 200×60 frame ≤ 5 ms; opening such a log ready to scroll < 1 s;
+//! Targets: one 200×60 frame ≤ 5 ms (with the plot pane shown too); opening such a log ready to scroll < 1 s;
 //! resident memory < 150 MB. Run: `cargo bench --bench tui`.
 // A measurement harness: a missing fixture or a failed setup should stop it loudly.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -187,6 +187,16 @@ fn bench(c: &mut Criterion) {
             term.draw(|f| radd_tui::render(f, &mut app)).expect("draw");
         });
     });
+    // The plot pane over the same hour: the signals of ±60 s at 10 Hz (1 200 rows per
+    // series) picked and drawn on every frame.
+    app.key(key('s'));
+    c.bench_function("tui/draw_200x60_frame_plot_pane_hour_loaded", |b| {
+        b.iter(|| {
+            app.key(key('j'));
+            term.draw(|f| radd_tui::render(f, &mut app)).expect("draw");
+        });
+    });
+    app.key(key('s'));
     c.bench_function("tui/threshold_step_recompute_alerts_hour", |b| {
         let mut up = true;
         b.iter(|| {
