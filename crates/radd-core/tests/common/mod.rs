@@ -133,6 +133,8 @@ pub enum Tool {
     Tmux,
     /// python3 with pymavlink: ArduPilot's own MAVLink, the peer nobody here wrote.
     Pymavlink,
+    /// Debian's chromium, headless: a real browser reads `radd report`'s page.
+    Chromium,
 }
 
 impl Tool {
@@ -140,6 +142,7 @@ impl Tool {
         let (program, args): (&str, &[&str]) = match self {
             Tool::Tmux => ("tmux", &["-V"]),
             Tool::Pymavlink => ("python3", &["-c", "import pymavlink"]),
+            Tool::Chromium => ("chromium", &["--version"]),
         };
         std::process::Command::new(program)
             .args(args)
@@ -153,6 +156,7 @@ impl Tool {
         match self {
             Tool::Tmux => "tmux",
             Tool::Pymavlink => "python3 with pymavlink",
+            Tool::Chromium => "chromium",
         }
     }
 }

@@ -246,3 +246,62 @@ fn an_unreadable_log_is_exit_2_naming_the_file_and_writes_nothing() {
         assert!(!out_path.exists());
     }
 }
+
+#[test]
+#[ignore = "needs chromium"]
+fn a_headless_browser_reads_every_section_and_plot_of_the_report() {
+    if !common::require(common::Tool::Chromium) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("baro.html");
+    let log = common::fixtures().join("sitl/baro_failure_01.tlog");
+    let run = radd()
+        .arg("report")
+        .arg(&log)
+        .arg("-o")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(1));
+    let profile = dir.path().join("chromium-profile");
+    // `timeout`: a browser that hangs ends the test instead of holding it.
+    let dump = std::process::Command::new("timeout")
+        .arg("120")
+        .arg("chromium")
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg("--dump-dom")
+        .arg(format!("file://{}", out_path.display()))
+        .output()
+        .unwrap();
+    assert!(
+        dump.status.success(),
+        "{}",
+        String::from_utf8_lossy(&dump.stderr)
+    );
+    let browser = Html::parse_document(&String::from_utf8_lossy(&dump.stdout));
+    let ours = Html::parse_document(&std::fs::read_to_string(&out_path).unwrap());
+    for what in [
+        "section.alert",
+        "figure.plot",
+        "figure.plot svg",
+        "svg polyline",
+        "svg text",
+    ] {
+        let (b, o) = (
+            browser.select(&sel(what)).count(),
+            ours.select(&sel(what)).count(),
+        );
+        assert!(o > 0, "{what}");
+        assert_eq!(b, o, "the browser's DOM has every {what}");
+    }
+}
