@@ -25,4 +25,5 @@ mod phases_flights;
 mod profiles;
 mod registry;
 mod rules_mining;
+mod signals_flights;
 mod stream_speakers;
