@@ -461,12 +461,10 @@ mod tests {
             "\u{a0}0.7",
             "٣",
         ];
-        let body: String = texts
-            .iter()
-            .enumerate()
-            .map(|(i, t)| format!("{i},\"{t}\"\n"))
-            .collect();
-        let csv = format!("t,roll\n{body}");
+        let mut csv = String::from("t,roll\n");
+        for (i, t) in texts.iter().enumerate() {
+            csv.push_str(&format!("{i},\"{t}\"\n"));
+        }
         let mut reader = CsvReader::new("test.csv".into(), csv.as_bytes()).expect("header");
         let mut got = Vec::new();
         while let Some(ev) = reader.next_event() {

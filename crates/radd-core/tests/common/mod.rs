@@ -138,6 +138,8 @@ pub enum Tool {
     /// python3 with duckdb and PyYAML: the fleet example's report, and its Kubernetes Job
     /// read as Kubernetes would.
     FleetPython,
+    /// Debian's chromium, headless: a real browser reads `radd report`'s page.
+    Chromium,
 }
 
 impl Tool {
@@ -147,6 +149,7 @@ impl Tool {
             Tool::Pymavlink => ("python3", &["-c", "import pymavlink"]),
             Tool::GnuParallel => ("parallel", &["--will-cite", "--version"]),
             Tool::FleetPython => ("python3", &["-c", "import duckdb, yaml"]),
+            Tool::Chromium => ("chromium", &["--version"]),
         };
         std::process::Command::new(program)
             .args(args)
@@ -162,6 +165,7 @@ impl Tool {
             Tool::Pymavlink => "python3 with pymavlink",
             Tool::GnuParallel => "GNU parallel",
             Tool::FleetPython => "python3 with duckdb and PyYAML",
+            Tool::Chromium => "chromium",
         }
     }
 }
