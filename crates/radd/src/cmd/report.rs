@@ -53,10 +53,10 @@ pub fn run(args: &ReportArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     });
     std::fs::write(&args.output, page)
         .with_context(|| format!("{}: cannot write the report", args.output.display()))?;
-    eprintln!(
-        "radd: wrote {} ({} alerts)",
-        radd_core::text::sanitize(&args.output.display().to_string()),
-        alerts.len()
-    );
+    say.line(&format!(
+        "wrote {} ({})",
+        args.output.display(),
+        radd_tui::format::count(alerts.len() as u64, "alert", "alerts")
+    ));
     Ok(judged(rows.len() as u64, !alerts.is_empty()))
 }
