@@ -20,34 +20,47 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
         Mode::Review => "view",
         Mode::Live => "tail",
     };
-    let (link, link_style) = match app.link() {
+    // The link state as a head (what it is), a key hint and a reason (with its
+    // separator), the last two able to give way.
+    let (head, hint, reason, link_style) = match app.link() {
         LinkState::Waiting => (
             match app.mode {
                 Mode::Live => "○ connecting…".to_string(),
                 Mode::Review => "○ opening…".to_string(),
             },
+            "",
+            None,
             hs,
         ),
-        LinkState::Connected(peer) => (
-            match app.mode {
-                Mode::Live => format!("● connected {peer}"),
-                Mode::Review => "● loading…".to_string(),
-            },
-            hs,
-        ),
-        LinkState::Reconnecting(r) => (
-            match app.retry_in() {
-                Some(s) => format!("◌ reconnecting in {s} s (r: now): {r}"),
-                None => format!("◌ reconnecting: {r}"),
-            },
+        LinkState::Connected(peer) => match app.mode {
+            Mode::Live => ("● connected".to_string(), "", Some(format!(" {peer}")), hs),
+            Mode::Review => ("● loading…".to_string(), "", None, hs),
+        },
+        LinkState::Reconnecting(r) => {
+            let (head, hint) = match app.retry_in() {
+                Some(s) => (format!("◌ reconnecting in {s} s"), " (r: now)"),
+                None => ("◌ reconnecting".to_string(), ""),
+            };
+            (
+                head,
+                hint,
+                Some(format!(": {r}")),
+                hs.add_modifier(Modifier::BOLD),
+            )
+        }
+        LinkState::Gap(r) => (
+            "◌ gap".to_string(),
+            "",
+            Some(format!(": {r}")),
             hs.add_modifier(Modifier::BOLD),
         ),
-        LinkState::Gap(r) => (format!("◌ gap: {r}"), hs.add_modifier(Modifier::BOLD)),
         LinkState::Ended(_) => (
             match app.mode {
                 Mode::Live => "■ link closed".to_string(),
                 Mode::Review => "■ end of log".to_string(),
             },
+            "",
+            None,
             hs,
         ),
     };
@@ -62,28 +75,65 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
         w,
         hs.add_modifier(Modifier::BOLD),
     );
-    // The link state, the row count and the problems' count matter more than a long
-    // path: the source gives way first, keeping its end (the file name, the port); the
+    // The link state's head, the row count and the problems' count matter more than a
+    // long path: the source gives way first, keeping its end (the file name, the port);
+    // then the link's reason, its key hint, the gaps' count, the problems' word; the
     // last problem's text takes what is left.
-    let mut counts = format!(
+    let rows = format!(
         " │ {}",
         count(app.len() as u64 + app.dropped(), "row", "rows")
     );
-    if app.gaps() > 0 {
-        counts.push_str(&format!(" │ {}", count(app.gaps(), "gap", "gaps")));
-    }
-    let (np, last) = app.problems();
-    if np > 0 {
-        counts.push_str(&format!(" │ ⚠ {} (P)", count(np, "problem", "problems")));
-    }
-    // After the source, the link state's reason gives way too, keeping its start.
-    let line_room = (right.saturating_sub(x) as usize).saturating_sub(3 + counts.chars().count());
-    let link = if link.chars().count() > line_room {
-        let keep: String = link.chars().take(line_room.saturating_sub(1)).collect();
-        format!("{keep}…")
+    let gaps = if app.gaps() > 0 {
+        format!(" │ {}", count(app.gaps(), "gap", "gaps"))
     } else {
-        link
+        String::new()
     };
+    let (np, last) = app.problems();
+    let (problems, problems_short) = if np > 0 {
+        (
+            format!(" │ ⚠ {} (P)", count(np, "problem", "problems")),
+            format!(" │ ⚠ {np} (P)"),
+        )
+    } else {
+        (String::new(), String::new())
+    };
+    let line_room = (right.saturating_sub(x) as usize).saturating_sub(3);
+    let with_reason = |keep: usize| match &reason {
+        Some(r) => {
+            let full = format!("{head}{hint}{r}");
+            if full.chars().count() <= keep {
+                full
+            } else {
+                let cut: String = full.chars().take(keep.saturating_sub(1)).collect();
+                format!("{cut}…")
+            }
+        }
+        None => format!("{head}{hint}"),
+    };
+    let choices = [
+        (format!("{head}{hint}"), format!("{rows}{gaps}{problems}")),
+        (head.clone(), format!("{rows}{gaps}{problems}")),
+        (head.clone(), format!("{rows}{problems}")),
+        (head.clone(), format!("{rows}{problems_short}")),
+        (head.clone(), rows.clone()),
+    ];
+    let (link, counts) = choices
+        .iter()
+        .find(|(l, c)| l.chars().count() + c.chars().count() <= line_room)
+        .map_or_else(
+            || (head.clone(), rows.clone()),
+            |(l, c)| {
+                // What room is left after the head and counts goes to the link's reason.
+                let room_for_link = line_room.saturating_sub(c.chars().count());
+                let link = if l.chars().count() == head.chars().count() + hint.chars().count() {
+                    with_reason(room_for_link)
+                } else {
+                    l.clone()
+                };
+                (link, c.clone())
+            },
+        );
+    let line_room = line_room.saturating_sub(counts.chars().count());
     let room = line_room.saturating_sub(link.chars().count());
     let source = app.source();
     let n = source.chars().count();

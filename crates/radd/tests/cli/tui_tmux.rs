@@ -877,63 +877,65 @@ fn tail_comes_back_after_a_20_s_outage_with_both_sides_intact_and_no_false_anoma
     if !have_tmux() || !common::pymavlink_available() {
         return;
     }
-    let dir = tempfile::tempdir().expect("tempdir");
-    let flight = common::fixtures().join("sitl/normal_01.tlog");
-    let port = common::free_port().to_string();
-    // The link drops half-way through the row of 60 s …
-    let mut first =
-        crate::reconnect::serve(&flight, &port, "30", "60.5", "0", &dir.path().join("a.err"));
-    let s = Session::start_sized(
-        "outage",
-        &shell(&format!("tail tcp:127.0.0.1:{port}")),
-        80,
-        24,
-    );
-    assert!(first.wait(Duration::from_secs(30)).success());
-    let down = s.wait_for("the link to be seen down", |scr| {
-        scr.contains("reconnecting")
-    });
-    let before = header_rows(&down).unwrap_or(0);
-    assert!(before >= 25, "rows 30–60 s of the flight:\n{down}");
-    // … and comes back 20 s later, the vehicle 20 s further on.
-    std::thread::sleep(Duration::from_secs(20));
-    let still = s.capture();
-    assert!(still.contains("reconnecting"), "{still}");
-    let mut second = crate::reconnect::serve(
-        &flight,
-        &port,
-        "80.5",
-        "110",
-        "0",
-        &dir.path().join("b.err"),
-    );
-    let back = s.wait_for("rows after the outage", |scr| {
-        header_rows(scr).is_some_and(|n| n >= before + 20)
-    });
-    assert!(!back.contains("reconnecting"), "{back}");
-    assert!(second.wait(Duration::from_secs(40)).success());
-    // Both sides of the seam are there: the last whole row before the drop, the first
-    // after the return.
-    for t in ["0:59.0", "1:22.0"] {
-        s.keys(&[":"]);
-        for c in t.chars() {
-            s.keys(&[&c.to_string()]);
-        }
-        s.keys(&["Enter"]);
-        let scr = s.wait_for(&format!("row {t}"), |scr| {
-            scr.lines()
-                .find(|l| l.starts_with('▶'))
-                .is_some_and(|l| l.contains(t))
+    for (w, h) in [(80u16, 24u16), (60, 15)] {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let flight = common::fixtures().join("sitl/normal_01.tlog");
+        let port = common::free_port().to_string();
+        // The link drops half-way through the row of 60 s …
+        let mut first =
+            crate::reconnect::serve(&flight, &port, "30", "60.5", "0", &dir.path().join("a.err"));
+        let s = Session::start_sized(
+            &format!("outage{w}"),
+            &shell(&format!("tail tcp:127.0.0.1:{port}")),
+            w,
+            h,
+        );
+        assert!(first.wait(Duration::from_secs(30)).success());
+        let down = s.wait_for("the link to be seen down", |scr| {
+            scr.contains("reconnecting")
         });
-        assert!(!selected_line(&scr).contains('!'), "{scr}");
+        let before = header_rows(&down).unwrap_or(0);
+        assert!(before >= 25, "rows 30–60 s of the flight:\n{down}");
+        // … and comes back 20 s later, the vehicle 20 s further on.
+        std::thread::sleep(Duration::from_secs(20));
+        let still = s.capture();
+        assert!(still.contains("reconnecting"), "{still}");
+        let mut second = crate::reconnect::serve(
+            &flight,
+            &port,
+            "80.5",
+            "110",
+            "0",
+            &dir.path().join("b.err"),
+        );
+        let back = s.wait_for("rows after the outage", |scr| {
+            header_rows(scr).is_some_and(|n| n >= before + 20)
+        });
+        assert!(!back.contains("reconnecting"), "{back}");
+        assert!(second.wait(Duration::from_secs(40)).success());
+        // Both sides of the seam are there: the last whole row before the drop, the first
+        // after the return.
+        for t in ["0:59.0", "1:22.0"] {
+            s.keys(&[":"]);
+            for c in t.chars() {
+                s.keys(&[&c.to_string()]);
+            }
+            s.keys(&["Enter"]);
+            let scr = s.wait_for(&format!("row {t}"), |scr| {
+                scr.lines()
+                    .find(|l| l.starts_with('▶'))
+                    .is_some_and(|l| l.contains(t))
+            });
+            assert!(!selected_line(&scr).contains('!'), "{scr}");
+        }
+        // Only anomalous rows: there are none, the seam's included (the outage itself is a
+        // silence alert, not an anomalous row), as in the file of this normal flight.
+        s.keys(&["o"]);
+        let only = s.wait_for("the filter", |scr| scr.contains("FILTER anomalous"));
+        assert!(only.contains("FILTER anomalous: 0 of"), "{only}");
+        s.keys(&["q"]);
+        assert!(s.wait_exit().contains("radd-exit=0"));
     }
-    // Only anomalous rows: there are none, the seam's included (the outage itself is a
-    // silence alert, not an anomalous row), as in the file of this normal flight.
-    s.keys(&["o"]);
-    let only = s.wait_for("the filter", |scr| scr.contains("FILTER anomalous"));
-    assert!(only.contains("FILTER anomalous: 0 of"), "{only}");
-    s.keys(&["q"]);
-    assert!(s.wait_exit().contains("radd-exit=0"));
 }
 
 #[test]
