@@ -2,6 +2,7 @@
 //! this state, tests drive it with synthetic keys.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 use ratatui::crossterm::event::{
     KeyCode, KeyEvent, KeyEventKind, KeyModifiers, MouseButton, MouseEvent, MouseEventKind,
@@ -11,6 +12,7 @@ use ratatui::layout::Rect;
 use crate::keymap::{self, Action};
 use crate::layout::{self, Screen};
 
+use radd_core::judge::ensemble::Model;
 use radd_core::judge::matrix::{Cell, Judged};
 use radd_core::judge::signals::{self, DEFAULT_HALF_WIDTH_S, PlotId, Signals};
 use radd_core::judge::window::{
@@ -235,6 +237,8 @@ pub struct App {
     pub mode: Mode,
     source: String,
     rows: VecDeque<Judged>,
+    /// The model that votes, for the plot pane's features of a vote ([`Feed::Model`]).
+    model: Option<Arc<Model>>,
     flags: VecDeque<Flag>,
     /// Rows dropped from the front of a bounded history; row number = dropped + index.
     dropped: u64,
@@ -312,6 +316,7 @@ impl App {
             mode: opts.mode,
             source: radd_core::text::sanitize(&opts.source),
             rows: VecDeque::new(),
+            model: None,
             flags: VecDeque::new(),
             dropped: 0,
             history: opts.history.max(1),
@@ -379,6 +384,7 @@ impl App {
             Feed::Silence(s, phase) => self.push_silence(&s, phase),
             Feed::End(how) => self.link = LinkState::Ended(radd_core::text::sanitize(&how)),
             Feed::Vehicle(v) => self.vehicle = Some(*v),
+            Feed::Model(m) => self.model = Some(m),
         }
     }
 
@@ -725,7 +731,7 @@ impl App {
         }
         let picks = match self.plot.pinned {
             Some(id) => vec![signals::for_name(&self.rows, i, id.name())?],
-            None => signals::for_row(&self.rows, i, None),
+            None => signals::for_row(&self.rows, i, self.model.as_deref()),
         };
         let last_t = self.rows.back().map_or(f64::NAN, |j| j.row.t);
         let spans = self

@@ -1,11 +1,13 @@
 //! What the reading thread tells the screen, and the thread itself: rows judged off the
 //! drawing thread, so a slow or silent link never holds up the screen.
 
+use std::sync::Arc;
 use std::sync::mpsc::{self, Receiver};
 use std::thread;
 
 use radd_core::StopToken;
 use radd_core::judge::engine::Judge;
+use radd_core::judge::ensemble::Model;
 use radd_core::judge::matrix::Judged;
 use radd_core::stream::{Note, RowStream, for_each_row};
 use radd_core::telemetry::row::{Phase, Row};
@@ -24,6 +26,8 @@ pub enum Feed {
     Silence(Box<Silence>, Phase),
     /// The source ended (a log read to its end, a link given up); the text says how.
     End(String),
+    /// The model that votes on the rows, sent before them.
+    Model(Arc<Model>),
 }
 
 /// Link and input events, for the header.
@@ -63,6 +67,11 @@ pub trait RowJudge: Send + 'static {
     fn set_vehicle(&mut self, _vehicle: &Vehicle) -> Option<String> {
         None
     }
+    /// The model that votes, if any: the plot pane shows the features that drove its
+    /// votes, measured as the model measures them.
+    fn model(&self) -> Option<Arc<Model>> {
+        None
+    }
 }
 
 impl<F: FnMut(Row) -> Judged + Send + 'static> RowJudge for F {
@@ -78,6 +87,10 @@ impl RowJudge for Judge {
 
     fn set_vehicle(&mut self, vehicle: &Vehicle) -> Option<String> {
         Judge::set_vehicle(self, vehicle)
+    }
+
+    fn model(&self) -> Option<Arc<Model>> {
+        Judge::model(self).cloned()
     }
 }
 
@@ -99,6 +112,11 @@ pub fn judge_source(
     let spawned = thread::Builder::new()
         .name("radd-reader".into())
         .spawn(move || {
+            if let Some(model) = judge.model() {
+                if tx.send(Feed::Model(model)).is_err() {
+                    return;
+                }
+            }
             // The vehicle a note announced, for the judge before the next row.
             let vehicle = std::cell::Cell::new(None);
             let sent = for_each_row(

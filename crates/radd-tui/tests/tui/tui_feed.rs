@@ -42,7 +42,7 @@ fn every_row_arrives_judged_in_order_then_the_end() {
     while let Ok(f) = rx.recv_timeout(Duration::from_secs(10)) {
         match f {
             Feed::Row(j) => rows.push(*j),
-            Feed::Link(_) | Feed::Vehicle(_) | Feed::Silence(..) => {}
+            Feed::Link(_) | Feed::Vehicle(_) | Feed::Silence(..) | Feed::Model(_) => {}
             Feed::End(how) => {
                 end = Some(how);
                 break;
@@ -104,7 +104,7 @@ fn a_line_from_the_judge_on_the_vehicle_reaches_the_screen_before_the_rows_it_co
                 );
             }
             Feed::Link(radd_tui::Link::Problem(p)) if p.starts_with("set aside") => lines.push(p),
-            Feed::Link(_) | Feed::Vehicle(_) | Feed::Silence(..) => {}
+            Feed::Link(_) | Feed::Vehicle(_) | Feed::Silence(..) | Feed::Model(_) => {}
             Feed::End(_) => break,
         }
     }

@@ -195,3 +195,29 @@ fn the_screen_tells_each_alert_in_the_words_and_severity_check_does() {
         assert_eq!(screen, check, "{flight}");
     }
 }
+
+#[test]
+fn the_plot_pane_shows_the_features_the_models_voted_on_when_radd_view_has_a_model() {
+    use radd_core::judge::signals::Why;
+    let flight = common::fixtures().join("sitl/motor_failure_crash_01.tlog");
+    let model = common::builtin_model();
+    for (with_model, wanted) in [(Some(model.as_path()), true), (None, false)] {
+        let mut app = viewed(&flight, with_model);
+        let seq = app
+            .seq_range()
+            .find(|&s| app.row(s).is_some_and(|j| j.decision.ensemble_anomalous));
+        let Some(seq) = seq else {
+            assert!(!wanted, "the built-in model flags the crash");
+            continue;
+        };
+        app.select(seq);
+        let (signals, _) = app.plot_signals().expect("plots of the row");
+        let votes = signals.plots.iter().filter(|p| p.why == Why::Vote).count();
+        assert_eq!(
+            votes > 0,
+            wanted,
+            "{:?}",
+            signals.plots.iter().map(|p| &p.title).collect::<Vec<_>>()
+        );
+    }
+}
