@@ -1,7 +1,7 @@
 //! `radd check` as a user runs it, without the process: a log read from disk, every row
 //! judged by the built-in rules and model, and the output written in each format (into
-//! memory, so the terminal's speed is not measured). Also what one more log costs: the
-//! engine set up and a short flight judged, as `radd check LOG...` does per log.
+//! memory, so the terminal's speed is not measured). Also what one more log costs: a
+//! fresh engine and a short flight judged, as `radd check LOG...` does per log.
 // A measurement harness: a missing fixture or a failed setup should stop it loudly.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -28,7 +28,7 @@ fn root() -> PathBuf {
 fn check(
     log: &Path,
     rate: f64,
-    cfg: &EngineConfig,
+    engine: &Engine,
     format: Format,
     alerts_only: bool,
 ) -> (u64, usize) {
@@ -40,7 +40,8 @@ fn check(
             ..AssemblerConfig::default()
         },
     );
-    let mut engine = Engine::new(cfg).expect("engine");
+    // A fresh clone of the loaded engine, as each log of `radd check LOG...` gets.
+    let mut engine = engine.clone();
     let mut sink =
         Sink::new(Vec::with_capacity(1 << 20), format, alerts_only, false).expect("sink");
     let mut say = Say::keep(false);
@@ -68,9 +69,10 @@ fn bench(c: &mut Criterion) {
         model: Some(root.join("crates/radd-core/src/judge/ensemble/default_model.json")),
         ..EngineConfig::default()
     };
+    let engine = Engine::new(&cfg).expect("engine");
     // The longest SITL flight, at 10 rows/s: rows, not messages, dominate.
     let long = root.join("fixtures/sitl/normal_07.tlog");
-    let (rows, _) = check(&long, 10.0, &cfg, Format::Jsonl, true);
+    let (rows, _) = check(&long, 10.0, &engine, Format::Jsonl, true);
     let mut group = c.benchmark_group("check");
     group.throughput(Throughput::Elements(rows));
     group.sample_size(10);
@@ -81,17 +83,17 @@ fn bench(c: &mut Criterion) {
         ("csv", Format::Csv, false),
     ] {
         group.bench_function(name, |b| {
-            b.iter(|| check(&long, 10.0, &cfg, format, alerts_only));
+            b.iter(|| check(&long, 10.0, &engine, format, alerts_only));
         });
     }
     group.finish();
-    // One more log among many: a short flight (160 rows at 1 row/s), engine and model
-    // set up anew, as each log of `radd check LOG...` is.
+    // One more log among many: a short flight (160 rows at 1 row/s), judged by a fresh
+    // clone of the loaded engine, as each log of `radd check LOG...` is.
     let short = root.join("fixtures/sitl/normal_01.tlog");
     let mut group = c.benchmark_group("per_log");
     group.sample_size(10);
     group.bench_function("normal_01 alerts-only", |b| {
-        b.iter(|| check(&short, 1.0, &cfg, Format::Table, true));
+        b.iter(|| check(&short, 1.0, &engine, Format::Table, true));
     });
     group.finish();
 }

@@ -71,6 +71,7 @@ pub const PROFILE_SET_ASIDE: &str =
     "the profile does not fit this vehicle: the defaults judge by rules";
 
 /// A profile the judge holds: its rules joined to the defaults, and its model.
+#[derive(Clone)]
 struct ProfileJudge {
     profile: Arc<Profile>,
     /// The defaults' rules and the profile's, checked together.
@@ -81,6 +82,10 @@ struct ProfileJudge {
 }
 
 /// Judges rows one by one: the rules and the ensemble, combined by the decision matrix.
+///
+/// Cloned before it judges a row, it is a fresh judge with nothing read again: the way to
+/// judge many logs with one set of loaded rules and model.
+#[derive(Clone)]
 pub struct Judge {
     /// The defaults: the built-in rules or the rules files given.
     rules: RuleSet,
@@ -275,6 +280,7 @@ fn decision_of(check: &RowCheck, verdict: &Verdict) -> Decision {
 }
 
 /// A judge plus the window: what a streaming command runs.
+#[derive(Clone)]
 pub struct Engine {
     pub judge: Judge,
     window: Window,

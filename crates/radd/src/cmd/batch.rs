@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use radd_core::StopToken;
-use radd_core::judge::engine::{Engine, EngineConfig};
+use radd_core::judge::engine::Engine;
 use radd_core::judge::window::{Alert, AlertState, SeverityFilter};
 use radd_core::source::sniff;
 use radd_core::telemetry::Phase;
@@ -71,8 +71,8 @@ pub fn wants_batch(args: &CheckArgs) -> bool {
 /// The engine cannot be set up, a link is named among logs, or stdout cannot be written.
 pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let cfg = args.judge.engine_config(args.src.rate)?;
-    // Fails here, once, rather than in every log.
-    Engine::new(&cfg)?;
+    // Rules and model read once; each log is judged by a fresh clone of it.
+    let engine = Engine::new(&cfg)?;
     let mut named = vec![PathBuf::from(&args.src.source)];
     named.extend(args.more.iter().cloned());
     let Found { logs, unreadable } = find_logs(&named)?;
@@ -106,14 +106,14 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     }
     let (tx, rx) = mpsc::channel::<(usize, LogReport)>();
     std::thread::scope(|scope| -> anyhow::Result<()> {
-        let (logs, cfg) = (&logs, &cfg);
+        let (logs, engine) = (&logs, &engine);
         scope.spawn(move || {
             pool.install(|| {
                 logs.par_iter()
                     .enumerate()
                     .for_each_with(tx, |tx, (i, path)| {
                         if !stop.is_stopped() {
-                            let _ = tx.send((i, judge_log(path, args, cfg, stop)));
+                            let _ = tx.send((i, judge_log(path, args, engine.clone(), stop)));
                         }
                     });
             });
@@ -190,7 +190,7 @@ fn looks_like_a_log(path: &Path) -> bool {
         .is_ok_and(|_| sniff(&head).is_some())
 }
 
-fn judge_log(path: &Path, args: &CheckArgs, cfg: &EngineConfig, stop: &StopToken) -> LogReport {
+fn judge_log(path: &Path, args: &CheckArgs, mut engine: Engine, stop: &StopToken) -> LogReport {
     let file = path.display().to_string();
     let failed = |error: String, said: Vec<String>| LogReport {
         file: file.clone(),
@@ -203,10 +203,6 @@ fn judge_log(path: &Path, args: &CheckArgs, cfg: &EngineConfig, stop: &StopToken
         source: file.clone(),
         follow: false,
         ..args.src.clone()
-    };
-    let mut engine = match Engine::new(cfg) {
-        Ok(e) => e,
-        Err(e) => return failed(format!("{e:#}"), Vec::new()),
     };
     let mut stream = match open_stream(&src, stop, Some(DEFAULT_GIVE_UP)) {
         Ok(s) => s,

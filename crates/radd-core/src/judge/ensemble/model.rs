@@ -849,6 +849,7 @@ fn file_name(path: &str) -> String {
 
 /// Judges the rows of one stream against a model (borrowed, or shared with an
 /// [`Arc`]); keeps what features need from the previous row.
+#[derive(Clone)]
 pub struct Scorer<M: Deref<Target = Model>> {
     model: M,
     state: FeatureState,
