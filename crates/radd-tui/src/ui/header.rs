@@ -98,41 +98,39 @@ pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
         (String::new(), String::new())
     };
     let line_room = (right.saturating_sub(x) as usize).saturating_sub(3);
-    let with_reason = |keep: usize| match &reason {
-        Some(r) => {
-            let full = format!("{head}{hint}{r}");
-            if full.chars().count() <= keep {
+    let width = |t: &str| t.chars().count();
+    let full_counts = format!("{rows}{gaps}{problems}");
+    // Fullest first; the first that fits is shown. `true`: the head keeps its key hint,
+    // and its reason takes what room the counts leave.
+    let choices = [
+        (true, full_counts.clone()),
+        (false, full_counts),
+        (false, format!("{rows}{problems}")),
+        (false, format!("{rows}{problems_short}")),
+        (false, rows.clone()),
+    ];
+    let head_hint = format!("{head}{hint}");
+    let (with_hint, counts) = choices
+        .into_iter()
+        .find(|(with_hint, c)| {
+            let link = if *with_hint { &head_hint } else { &head };
+            width(link) + width(c) <= line_room
+        })
+        .unwrap_or((false, rows));
+    let link = match (&reason, with_hint) {
+        (Some(r), true) => {
+            let keep = line_room.saturating_sub(width(&counts));
+            let full = format!("{head_hint}{r}");
+            if width(&full) <= keep {
                 full
             } else {
                 let cut: String = full.chars().take(keep.saturating_sub(1)).collect();
                 format!("{cut}…")
             }
         }
-        None => format!("{head}{hint}"),
+        (None, true) => head_hint,
+        (_, false) => head,
     };
-    let choices = [
-        (format!("{head}{hint}"), format!("{rows}{gaps}{problems}")),
-        (head.clone(), format!("{rows}{gaps}{problems}")),
-        (head.clone(), format!("{rows}{problems}")),
-        (head.clone(), format!("{rows}{problems_short}")),
-        (head.clone(), rows.clone()),
-    ];
-    let (link, counts) = choices
-        .iter()
-        .find(|(l, c)| l.chars().count() + c.chars().count() <= line_room)
-        .map_or_else(
-            || (head.clone(), rows.clone()),
-            |(l, c)| {
-                // What room is left after the head and counts goes to the link's reason.
-                let room_for_link = line_room.saturating_sub(c.chars().count());
-                let link = if l.chars().count() == head.chars().count() + hint.chars().count() {
-                    with_reason(room_for_link)
-                } else {
-                    l.clone()
-                };
-                (link, c.clone())
-            },
-        );
     let line_room = line_room.saturating_sub(counts.chars().count());
     let room = line_room.saturating_sub(link.chars().count());
     let source = app.source();
