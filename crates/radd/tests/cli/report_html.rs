@@ -37,15 +37,8 @@ fn sel(s: &str) -> Selector {
 
 /// How many alerts `radd check` reports for the flight (each once: cleared or open).
 fn check_alerts(log: &Path) -> usize {
-    let out = radd()
-        .args(["check", "--format", "jsonl", "--alerts-only"])
-        .arg(log)
-        .output()
-        .unwrap();
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+    crate::support::check_alert_records(log, &[])
+        .iter()
         .filter(|v| v["state"] != "raised")
         .count()
 }

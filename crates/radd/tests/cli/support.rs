@@ -173,6 +173,30 @@ pub fn radd_json(args: &[&str], code: i32) -> (Vec<Value>, String) {
     (lines, stderr)
 }
 
+/// The alert records `radd check LOG --format jsonl --alerts-only ARGS` writes, each
+/// state of each alert (raised, cleared, open); the run must end as a check does, 0 or 1.
+pub fn check_alert_records(log: &Path, args: &[&str]) -> Vec<Value> {
+    let out = crate::radd()
+        .arg("check")
+        .arg(log)
+        .args(["--format", "jsonl", "--alerts-only"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "check {} {args:?}: {}",
+        log.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .filter(|l| l["type"] == "alert")
+        .collect()
+}
+
 /// Alerts among `check --format jsonl` lines.
 pub fn alerts(lines: &[Value]) -> Vec<&Value> {
     lines.iter().filter(|l| l["type"] == "alert").collect()

@@ -17,7 +17,7 @@ use radd_tui::keymap::Action;
 use radd_tui::{App, Mode, Options, Theme};
 
 use crate::common;
-use crate::support::{generate, path_str};
+use crate::support::{check_alert_records, generate, path_str};
 
 /// The flight on the screen, as `radd view FLIGHT [--model MODEL]` has it once loaded.
 fn viewed(flight: &Path, model: Option<&Path>) -> App {
@@ -54,29 +54,14 @@ fn viewed(flight: &Path, model: Option<&Path>) -> App {
 
 /// Alerts `radd check FLIGHT --threshold T` raises.
 fn check_alerts(flight: &Path, model: Option<&Path>, threshold: &str) -> usize {
-    let mut cmd = crate::radd();
-    cmd.args([
-        "check",
-        path_str(flight),
-        "--format",
-        "jsonl",
-        "--alerts-only",
-    ])
-    .args(["--threshold", threshold]);
-    if let Some(m) = model {
-        cmd.arg("--model").arg(m);
+    let model = model.map(|m| m.to_string_lossy().into_owned());
+    let mut args = vec!["--threshold", threshold];
+    if let Some(m) = &model {
+        args.extend(["--model", m.as_str()]);
     }
-    let out = cmd.output().unwrap();
-    assert!(
-        matches!(out.status.code(), Some(0 | 1)),
-        "check --threshold {threshold}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|l| l["type"] == "alert" && l["state"] == "raised")
+    check_alert_records(flight, &args)
+        .iter()
+        .filter(|l| l["state"] == "raised")
         .count()
 }
 
@@ -150,21 +135,9 @@ fn every_slider_step_counts_the_silence_of_a_vehicle_gone_quiet() {
 
 /// What `radd check` says of each alert (as it ended): severity and summary.
 fn check_summaries(flight: &Path) -> Vec<(String, Vec<String>)> {
-    let out = crate::radd()
-        .args([
-            "check",
-            path_str(flight),
-            "--format",
-            "jsonl",
-            "--alerts-only",
-        ])
-        .output()
-        .unwrap();
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|l| l["type"] == "alert" && l["state"] != "raised")
+    check_alert_records(flight, &[])
+        .iter()
+        .filter(|l| l["state"] != "raised")
         .map(|l| {
             let summary = l["summary"]
                 .as_array()
