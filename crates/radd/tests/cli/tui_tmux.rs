@@ -83,6 +83,21 @@ impl Session {
         })
     }
 
+    /// `:TIME` Enter, as a person types it; waits until the row of that time is selected
+    /// and returns the screen.
+    fn go_to(&self, t: &str) -> String {
+        self.keys(&[":"]);
+        for c in t.chars() {
+            self.keys(&[&c.to_string()]);
+        }
+        self.keys(&["Enter"]);
+        self.wait_for(&format!(":{t} to select its row"), |scr| {
+            scr.lines()
+                .find(|l| l.starts_with('▶'))
+                .is_some_and(|l| l.contains(t))
+        })
+    }
+
     /// Waits until the screen satisfies `pred`; returns the screen.
     fn wait_for(&self, what: &str, pred: impl Fn(&str) -> bool) -> String {
         let t0 = Instant::now();
@@ -602,16 +617,7 @@ fn enter_describes_a_crash_row_with_every_broken_rule_at_80x24_and_60x15() {
     for (w, h) in [(80u16, 24u16), (60, 15)] {
         let s = Session::start_sized(&format!("describe{w}"), &view_crash_command(), w, h);
         s.wait_for("the log to load", |s| s.contains("end of log"));
-        s.keys(&[":"]);
-        for c in t.chars() {
-            s.keys(&[&c.to_string()]);
-        }
-        s.keys(&["Enter"]);
-        s.wait_for(&format!("{w}x{h}: :{t} to select the crash row"), |scr| {
-            scr.lines()
-                .find(|l| l.starts_with('▶'))
-                .is_some_and(|l| l.contains(&t))
-        });
+        s.go_to(&t);
         s.keys(&["Enter"]);
         let first = s.wait_for("the describe view", |scr| {
             scr.contains(&format!("row {t}")) && scr.contains("broken rules (")
@@ -916,16 +922,7 @@ fn tail_comes_back_after_a_20_s_outage_with_both_sides_intact_and_no_false_anoma
         // Both sides of the seam are there: the last whole row before the drop, the first
         // after the return.
         for t in ["0:59.0", "1:22.0"] {
-            s.keys(&[":"]);
-            for c in t.chars() {
-                s.keys(&[&c.to_string()]);
-            }
-            s.keys(&["Enter"]);
-            let scr = s.wait_for(&format!("row {t}"), |scr| {
-                scr.lines()
-                    .find(|l| l.starts_with('▶'))
-                    .is_some_and(|l| l.contains(t))
-            });
+            let scr = s.go_to(t);
             assert!(!selected_line(&scr).contains('!'), "{scr}");
         }
         // Only anomalous rows: there are none, the seam's included (the outage itself is a
