@@ -69,6 +69,9 @@ impl LandedTracker {
                 }
                 return;
             }
+            // Unknown after a break in the stream (until the next HEARTBEAT): an arming
+            // seen before it still places the vehicle by its height.
+            None if self.arm_alt.is_some() => {}
             None => return,
         }
         let alt = row
@@ -83,6 +86,11 @@ impl LandedTracker {
             return;
         }
         let (Some(alt), Some(base)) = (alt, self.arm_alt) else {
+            // A row without a height reading (a lost or slower position stream) is where
+            // the last height put the vehicle; before any height, nothing is known.
+            if self.arm_alt.is_some() {
+                row.set(Field::Landed, if self.airborne { 0.0 } else { 1.0 });
+            }
             return;
         };
         let height = alt - base;
@@ -176,6 +184,31 @@ mod tests {
         let mut r = row(2.0, Some(true), 0.2, 0.0);
         t.update(&mut r, VehicleKind::Multirotor);
         assert!(!r.airborne());
+    }
+
+    #[test]
+    fn a_row_without_a_height_is_where_the_last_height_put_the_vehicle() {
+        let mut t = LandedTracker::new();
+        let mut seen = Vec::new();
+        for (i, alt) in [Some(5.0), Some(9.0), None, Some(9.1), None]
+            .into_iter()
+            .enumerate()
+        {
+            let mut r = Row::empty(i as f64);
+            r.armed = Some(true);
+            if let Some(a) = alt {
+                r.set(Field::RelativeAlt, a);
+            }
+            t.update(&mut r, VehicleKind::Multirotor);
+            seen.push(r.get(Field::Landed));
+        }
+        assert_eq!(seen, [1.0, 0.0, 0.0, 0.0, 0.0].map(Some).to_vec());
+        // Before any height, nothing is known.
+        let mut t = LandedTracker::new();
+        let mut r = Row::empty(0.0);
+        r.armed = Some(true);
+        t.update(&mut r, VehicleKind::Multirotor);
+        assert_eq!(r.get(Field::Landed), None);
     }
 
     #[test]

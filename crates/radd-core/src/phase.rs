@@ -116,7 +116,10 @@ impl PhaseTracker {
         let auto = mode == "AUTO";
         let prev = self.phase.unwrap_or(Initialisation);
         let seq = row.get(Field::MissionSeq);
-        if !row.airborne() {
+        // Armed as last said: after a break the row's own armed state is unknown until the
+        // next HEARTBEAT, which is no landing.
+        let airborne = row.get(Field::Landed) == Some(0.0);
+        if !airborne {
             // Armed on the ground: before lift-off, or after touch-down. The mission item
             // current when the vehicle armed is the one before its takeoff item.
             if prev != Initialisation {
@@ -273,4 +276,54 @@ fn final_descent(row: &Row) -> bool {
         .unwrap_or(false);
     let near_home = row.get(Field::HomeDist).is_none_or(|d| d < HOME_RADIUS_M);
     descending && near_home
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::landed::LandedTracker;
+    use crate::vehicle::VehicleKind;
+    use Phase::{Initialisation, Manual, Takeoff};
+
+    #[test]
+    fn rows_whose_armed_state_a_break_left_unknown_keep_the_flight_going() {
+        let mut landed = LandedTracker::new();
+        let mut phases = PhaseTracker::new();
+        let mut seen = Vec::new();
+        // Armed on the ground, a climb to 10 m in STABILIZE; then a break in the link:
+        // the rows after it know the height but not yet the armed state (the next
+        // HEARTBEAT tells it), and then it is known again.
+        let steps: [(Option<bool>, f64); 8] = [
+            (Some(false), 0.0),
+            (Some(true), 0.0),
+            (Some(true), 5.0),
+            (Some(true), 10.0),
+            (Some(true), 10.0),
+            (None, 10.0),
+            (None, 10.0),
+            (Some(true), 10.0),
+        ];
+        for (i, (armed, alt)) in steps.into_iter().enumerate() {
+            let mut r = Row::empty(i as f64 * 5.0);
+            r.armed = armed;
+            r.mode = Some("STABILIZE".into());
+            r.set(Field::RelativeAlt, alt);
+            r.set(Field::Climb, 0.0);
+            landed.update(&mut r, VehicleKind::Multirotor);
+            seen.push(phases.update(&mut r));
+        }
+        assert_eq!(
+            seen,
+            [
+                Initialisation,
+                Initialisation,
+                Takeoff,
+                Takeoff,
+                Manual,
+                Manual,
+                Manual,
+                Manual
+            ]
+        );
+    }
 }

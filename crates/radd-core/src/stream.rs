@@ -90,6 +90,13 @@ impl RowStream {
         self.source.describe()
     }
 
+    /// Rows per second this stream gives: the rate it was opened at, or a CSV's own.
+    pub fn rows_per_second(&self) -> f64 {
+        self.source
+            .own_rows_per_second()
+            .unwrap_or_else(|| self.assembler.rows_per_second())
+    }
+
     pub fn stats(&self) -> SourceStats {
         self.source.stats()
     }
@@ -252,6 +259,25 @@ pub struct Flight {
     pub vehicle: Vehicle,
 }
 
+impl Flight {
+    /// Rows per second, from the median step between rows (1 when there are too few):
+    /// the rate the flight was read at, or a CSV's own.
+    pub fn rows_per_second(&self) -> f64 {
+        let mut steps: Vec<f64> = self
+            .rows
+            .windows(2)
+            .map(|w| w[1].t - w[0].t)
+            .filter(|dt| dt.is_finite() && *dt > 0.0)
+            .collect();
+        if steps.is_empty() {
+            return 1.0;
+        }
+        steps.sort_by(f64::total_cmp);
+        // Row times are multiples of the period in floating point: 4.9999… is 5.
+        (1000.0 / steps[steps.len() / 2]).round() / 1000.0
+    }
+}
+
 /// A flight that could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
@@ -271,9 +297,20 @@ pub enum ReadError {
 /// # Errors
 /// The file cannot be opened or is not a log ([`ReadError::Open`]), or holds no row.
 pub fn read_flight(path: &Path) -> Result<Flight, ReadError> {
+    read_flight_at(path, AssemblerConfig::default().rate_hz)
+}
+
+/// [`read_flight`] with `rate_hz` rows per second (a CSV keeps its own rows).
+///
+/// # Errors
+/// As [`read_flight`].
+pub fn read_flight_at(path: &Path, rate_hz: f64) -> Result<Flight, ReadError> {
     let mut stream = RowStream::new(
         source::open_file(path, &OpenOptions::default())?,
-        AssemblerConfig::default(),
+        AssemblerConfig {
+            rate_hz,
+            ..AssemblerConfig::default()
+        },
     );
     let mut rows = Vec::new();
     let mut problems = Vec::new();

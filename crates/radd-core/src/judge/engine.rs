@@ -14,7 +14,7 @@ use super::window::{self, Alert, Change, Window, WindowConfig};
 use crate::source::{self, OpenError, OpenOptions};
 use crate::stop::StopToken;
 use crate::stream::{Note, RowStream, for_each_row};
-use crate::telemetry::assemble::AssemblerConfig;
+use crate::telemetry::assemble::{AssemblerConfig, DEFAULT_RATE_HZ};
 use crate::telemetry::row::{Phase, Row};
 use crate::telemetry::watchdog::Silence;
 use crate::vehicle::{Vehicle, VehicleKind};
@@ -212,6 +212,13 @@ impl Judge {
         }
     }
 
+    /// Rows per second a stream is read at for this judge when the user does not say:
+    /// the rate its model (or profile) was learnt at, else [`DEFAULT_RATE_HZ`].
+    pub fn rows_per_second(&self) -> f64 {
+        self.model()
+            .map_or(DEFAULT_RATE_HZ, |m| m.rows_per_second())
+    }
+
     /// The profile given, if any (whether or not it was set aside).
     pub fn profile(&self) -> Option<&Arc<Profile>> {
         self.profile.as_ref().map(|p| &p.profile)
@@ -294,6 +301,14 @@ impl Engine {
             judge: Judge::new(cfg)?,
             window: Window::new(cfg.window),
         })
+    }
+
+    /// A judge already made, with its window.
+    pub fn with_window(judge: Judge, window: WindowConfig) -> Engine {
+        Engine {
+            judge,
+            window: Window::new(window),
+        }
     }
 
     /// As [`Judge::set_vehicle`].

@@ -25,6 +25,12 @@ use crate::vehicle::{Vehicle, VehicleKind};
 pub const FORMAT: &str = "radd-profile";
 /// The profile file version this radd reads and writes.
 pub const FORMAT_VERSION: u64 = 1;
+/// Rows per second `radd learn` reads flights at unless told otherwise, and so the rate
+/// a profile judges at. Learnt on 5 rows/s and judged with a 2-s window, the frames'
+/// profiles raised 8 alerts on their normal flights against 1 at 1 row/s
+/// (docs/guide/profiles.md): adjacent short rows are alike, so a window of them is fewer
+/// independent votes than its length says, and the ranges mined break on their noise.
+pub const LEARN_RATE_HZ: f64 = 1.0;
 /// Rule ids of a profile start with this, so they never collide with the bundled rules.
 pub const RULE_PREFIX: &str = "profile.";
 
@@ -163,21 +169,21 @@ fn features_of(flights: &[Flight]) -> Vec<Feature> {
     }
 }
 
-/// Rows a phase needs in the flights before a profile's model judges it: under a few
+/// Seconds of a phase the flights need before a profile's model judges it: under a few
 /// seconds of a phase is too little to know its normal.
-const MIN_PHASE_ROWS: usize = 10;
+const MIN_PHASE_S: f64 = 10.0;
 
-/// The phases the flights flew for at least [`MIN_PHASE_ROWS`] rows.
-fn phases_flown(flights: &[Flight]) -> Vec<Phase> {
+/// The phases the flights flew for at least [`MIN_PHASE_S`] at `rate_hz` rows a second.
+fn phases_flown(flights: &[Flight], rate_hz: f64) -> Vec<Phase> {
     Phase::ALL
         .into_iter()
         .filter(|p| {
-            flights
+            let rows = flights
                 .iter()
                 .flat_map(|f| &f.rows)
                 .filter(|r| r.phase == *p)
-                .count()
-                >= MIN_PHASE_ROWS
+                .count();
+            rows as f64 >= MIN_PHASE_S * rate_hz - 1e-9
         })
         .collect()
 }
@@ -219,7 +225,7 @@ pub fn learn(
     let mut trained = Model::train(flights, &train_cfg, command)?;
     // A phase the flights did not fly (a hand-flown MANUAL leg after AUTO missions) is
     // not judged by a model that never saw it; the defaults still judge it.
-    let flown = phases_flown(flights);
+    let flown = phases_flown(flights, first.rows_per_second());
     trained.phases.retain(|p| flown.contains(p));
     // Likewise the model, so a profile judges the same before and after it is saved.
     let model = Model::from_json(&trained.to_json(), Path::new(name))?;

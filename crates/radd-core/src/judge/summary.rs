@@ -349,11 +349,16 @@ fn climb_clause(row: &Row) -> String {
 fn motor_phrase(row: &Row) -> Option<String> {
     let max = row.get(Field::MotorMax)?;
     let spread = row.get(Field::MotorSpread)?;
-    // The motor whose output is the maximum: outputs as the derived fields measure them.
-    let top = Field::SERVOS.iter().enumerate().find(|(_, f)| {
-        row.get(**f)
-            .is_some_and(|us| ((us - 1000.0) / 10.0 - max).abs() < 0.5)
-    });
+    // The motor whose output is nearest the maximum: the derived fields average the
+    // outputs over a second, so this row's own output is close to it, not equal.
+    let top = Field::SERVOS
+        .iter()
+        .enumerate()
+        .filter_map(|(i, f)| {
+            let off = ((row.get(*f)? - 1000.0) / 10.0 - max).abs();
+            (off < 10.0).then_some((i, off))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1));
     let who = top.map_or_else(
         || "a motor".to_string(),
         |(i, _)| format!("motor {}", i + 1),

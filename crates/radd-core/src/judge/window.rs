@@ -31,16 +31,37 @@ pub fn silence_reason(message: &str) -> String {
     format!("silence.{message}")
 }
 
-/// Default window length in rows (5 s at the default 1 Hz). Chosen with `radd eval` on the
-/// fixture flights (docs/guide/eval.md, "Choosing the window"): with 3 of 5 rows, every fault but the
-/// moderate wind alerts within 5 s and no normal flight alerts; thresholds 0.5–0.8 do as
-/// well, so 0.6 sits in the middle of the safe range rather than at its edge.
+/// Fewest rows the default window spans (5 s at 1 row/s). Chosen with `radd eval` on the
+/// fixture flights (docs/guide/eval.md, "Choosing the window"): with 3 of 5 rows, every
+/// fault but the moderate wind alerts within 5 s and no normal flight alerts; thresholds
+/// 0.5–0.8 do as well, so 0.6 sits in the middle of the safe range rather than at its
+/// edge. Fewer rows let one or two stray rows raise an alert.
 pub const DEFAULT_WINDOW: usize = 5;
+/// Default window length in seconds, at rates where that is more than [`DEFAULT_WINDOW`]
+/// rows: 10 rows at 5 rows/s alert within 2 s of every fault the defaults see, with no
+/// alert on a normal flight (docs/guide/eval.md, "Faster").
+pub const DEFAULT_WINDOW_S: f64 = 2.0;
+
+/// Rows of the default window at `rate_hz` rows per second.
+pub fn default_rows_at(rate_hz: f64) -> usize {
+    WindowLength::Seconds(DEFAULT_WINDOW_S)
+        .rows_at(rate_hz)
+        .max(DEFAULT_WINDOW)
+}
 /// Default share of anomalous rows in the window that raises an alert (see [`DEFAULT_WINDOW`]).
 pub const DEFAULT_THRESHOLD: f64 = 0.6;
-/// Default hysteresis: none. It only delays clearing, and no fixture flight's alert broke
-/// into pieces without it.
-pub const DEFAULT_HYSTERESIS: f64 = 0.0;
+/// Default hysteresis: an alert clears when the window's share falls 0.3 below the
+/// threshold (under 0.3 at the default 0.6). It only delays clearing: no alert is raised
+/// sooner or later for it. On 0.2-s rows the real quad's pack, collapsing at take-off,
+/// went in and out of its bound and broke one episode into two alerts 1.6 s apart
+/// without it; 0.2 did not join them, 0.3 did.
+pub const DEFAULT_HYSTERESIS: f64 = 0.3;
+
+/// The hysteresis `wanted` at `threshold`, at most half the threshold: an alert must be
+/// able to clear, so a threshold set low takes the hysteresis down with it.
+pub fn hysteresis_at(threshold: f64, wanted: f64) -> f64 {
+    wanted.min(threshold / 2.0)
+}
 
 /// The window every command starts with.
 pub fn default_window() -> WindowConfig {
@@ -77,6 +98,11 @@ impl WindowLength {
         s.parse::<usize>()
             .map(WindowLength::Rows)
             .map_err(|_| format!("`{s}` is neither a number of rows (5) nor of seconds (2s)"))
+    }
+
+    /// Rows of `length` at `rate_hz` rows per second, the default window when `None`.
+    pub fn rows_or_default(length: Option<WindowLength>, rate_hz: f64) -> usize {
+        length.map_or_else(|| default_rows_at(rate_hz), |l| l.rows_at(rate_hz))
     }
 
     /// Rows at `rate_hz` rows per second: at least one.

@@ -363,6 +363,11 @@ impl<R: Read> CsvReader<R> {
 }
 
 impl<R: Read + Send> Source for CsvReader<R> {
+    /// The paper's rows, one a second: a window in seconds counts them so.
+    fn own_rows_per_second(&self) -> Option<f64> {
+        Some(1.0)
+    }
+
     fn next_event(&mut self) -> Option<Event> {
         if let Some(p) = self.header_problem.take() {
             return Some(Event::Problem(p));

@@ -21,6 +21,11 @@ pub trait Source: Send {
     /// A short, safe name for the source (file name or address).
     fn describe(&self) -> String;
     fn stats(&self) -> SourceStats;
+    /// Rows per second of a source that brings its own rows (a CSV), which the row rate
+    /// does not rebucket; `None` for telemetry the assembler makes rows of.
+    fn own_rows_per_second(&self) -> Option<f64> {
+        None
+    }
     /// Sending side of a live link (to answer the vehicle); `None` for files.
     fn link(&self) -> Option<live::handle::LinkHandle> {
         None

@@ -20,7 +20,7 @@ use super::clock::{Received, ReceiverClock, Tick, VehicleClock};
 use super::derived::ground_distance_m;
 use super::field::{Combine, FIELDS, Field};
 use super::mapping::{self, Format};
-use super::row::{Latency, MessageGap, Row, TextEvent};
+use super::row::{HOLD_S, Latency, MessageGap, Row, TextEvent};
 use super::statustext::ChunkJoiner;
 use super::watchdog::{self, Silence, Watchdog};
 use crate::event::{Event, Sample, TimedMessage};
@@ -40,6 +40,10 @@ const AWAIT_CLOCK_S: f64 = 2.0;
 const FORGET_REQUEST_S: f64 = 30.0;
 /// Message types whose longest silence each row reports.
 pub const GAP_TRACKED: &[&str] = &["HEARTBEAT", "ATTITUDE", "GLOBAL_POSITION_INT", "SYS_STATUS"];
+
+/// Rows per second of a MAVLink or DataFlash stream unless told otherwise: five rows a
+/// second let a 2-second window alert within 2 s of a fault (docs/guide/eval.md, "Faster").
+pub const DEFAULT_RATE_HZ: f64 = 5.0;
 
 #[derive(Debug, Clone, Copy)]
 pub struct AssemblerConfig {
@@ -229,6 +233,8 @@ pub struct Assembler {
     identity: IdentityTracker,
     /// Fields whose last value carries over to later rows (home, mission item).
     sticky: Vec<(Field, f64)>,
+    /// Each field's value in the last row that had one, with that row's time ([`HOLD_S`]).
+    recent: Box<[(f64, f64); Field::COUNT]>,
     pending: HashMap<String, (f64, String, &'static str)>,
     last_seen: HashMap<&'static str, f64>,
     gap_next: bool,
@@ -287,6 +293,7 @@ impl Assembler {
             has_landed_state: false,
             identity: IdentityTracker::new(),
             sticky: Vec::new(),
+            recent: Box::new([(f64::NAN, f64::NAN); Field::COUNT]),
             pending: HashMap::new(),
             last_seen: HashMap::new(),
             gap_next: false,
@@ -299,6 +306,10 @@ impl Assembler {
     }
 
     /// What the clocks dropped and believed so far.
+    pub fn rows_per_second(&self) -> f64 {
+        1.0 / self.period
+    }
+
     pub fn clock_stats(&self) -> ClockStats {
         ClockStats {
             receiver_outliers: self.receiver.outliers,
@@ -682,6 +693,7 @@ impl Assembler {
         self.armed_by = None;
         self.landed = None;
         self.sticky.clear();
+        self.recent.fill((f64::NAN, f64::NAN));
         self.pending.clear();
         self.last_seen.clear();
         self.texts = ChunkJoiner::default();
@@ -1032,8 +1044,17 @@ impl Assembler {
         let t = b.index as f64 * self.period;
         let mut row = Row::empty(t);
         row.recv_t = b.recv_t;
-        for i in 0..Field::COUNT {
-            row.values[i] = b.value(i);
+        for (i, info) in FIELDS.iter().enumerate() {
+            let v = b.value(i);
+            let recent = &mut self.recent[i];
+            row.values[i] = if v.is_finite() {
+                *recent = (v, t);
+                v
+            } else if held(info.field) && t - recent.1 < HOLD_S - 1e-9 {
+                recent.0
+            } else {
+                v
+            };
         }
         for &(f, v) in &self.sticky {
             if row.get(f).is_none() {
@@ -1097,6 +1118,15 @@ impl Assembler {
         row.gap_before = std::mem::take(&mut self.gap_next);
         out.push(row);
     }
+}
+
+/// Whether a row without a reading of `field` carries its recent value. Counters since
+/// boot are not: a rate is taken between two readings, not between a reading and its copy.
+fn held(field: Field) -> bool {
+    !matches!(
+        field,
+        Field::Clipping0 | Field::Clipping1 | Field::Clipping2 | Field::MessageRate
+    )
 }
 
 /// ArduCopter's landed state from its HEARTBEAT (`GCS_MAVLINK_Copter::vehicle_system_status`):
@@ -1246,6 +1276,76 @@ mod tests {
         }
         a.finish(&mut rows);
         (rows, a.clock_stats())
+    }
+
+    fn vfr_hud_at(boot_ms: u32, throttle: u16) -> Event {
+        Event::Message(TimedMessage {
+            recv_us: u64::from(boot_ms) * 1000,
+            sysid: 1,
+            compid: 1,
+            msg: MavMessage::VFR_HUD(apm::VFR_HUD_DATA {
+                throttle,
+                ..Default::default()
+            }),
+        })
+    }
+
+    #[test]
+    fn a_row_carries_a_slower_stream_for_under_a_second_and_then_drops_it() {
+        // ATTITUDE at 10 Hz from 100 s; VFR_HUD twice, at 100.05 s and 100.55 s.
+        let mut events: Vec<Event> = Vec::new();
+        for i in 0..30u32 {
+            let ms = 100_000 + i * 100;
+            events.push(attitude_at(ms, u64::from(ms), 0.1));
+            if i == 0 || i == 5 {
+                events.push(vfr_hud_at(ms + 50, 40 + i as u16));
+            }
+        }
+        let mut a = Assembler::new(AssemblerConfig {
+            rate_hz: 5.0,
+            ..AssemblerConfig::default()
+        });
+        let mut rows = Vec::new();
+        for e in events {
+            a.push(e, &mut rows);
+        }
+        a.finish(&mut rows);
+        let throttle: Vec<(f64, Option<f64>)> = rows
+            .iter()
+            .map(|r| (((r.t * 10.0).round() / 10.0), r.get(Field::Throttle)))
+            .collect();
+        // The second reading (100.55 s) is in the row of 100.4; the rows that began under
+        // a second after it carry it (100.6–101.2); 101.4 is a second after it and is
+        // left without.
+        let want: Vec<(f64, Option<f64>)> = vec![
+            (100.0, Some(40.0)),
+            (100.2, Some(40.0)),
+            (100.4, Some(45.0)),
+            (100.6, Some(45.0)),
+            (100.8, Some(45.0)),
+            (101.0, Some(45.0)),
+            (101.2, Some(45.0)),
+            (101.4, None),
+            (101.6, None),
+            (101.8, None),
+            (102.0, None),
+            (102.2, None),
+            (102.4, None),
+            (102.6, None),
+            (102.8, None),
+        ];
+        assert_eq!(throttle, want);
+        // At 1 row/s no row is under a second after another: nothing is carried.
+        let mut events: Vec<Event> = (0..30u32)
+            .map(|i| attitude_at(100_000 + i * 100, u64::from(100_000 + i * 100), 0.1))
+            .collect();
+        events.insert(1, vfr_hud_at(100_050, 40));
+        let (rows, _) = rows_of(events);
+        let with: Vec<bool> = rows
+            .iter()
+            .map(|r| r.get(Field::Throttle).is_some())
+            .collect();
+        assert_eq!(with, [true, false, false]);
     }
 
     #[test]

@@ -4,8 +4,10 @@
 //! and to their range, volts per cell, and clipping as a rate. The bundled rules judge
 //! these; absolute values (PWM, pack voltage, current) are learnt per vehicle.
 
+use std::collections::VecDeque;
+
 use super::field::Field;
-use super::row::Row;
+use super::row::{HOLD_S, Row};
 
 /// The fields this module fills, worked out from other fields of the row.
 pub const DERIVED: &[Field] = &[
@@ -37,12 +39,27 @@ const PWM_RANGE_US: f64 = 1000.0;
 pub struct Deriver {
     /// Clip counters summed over the IMUs, with the row time they were read at.
     last_clips: Option<(f64, f64)>,
+    /// The last clip rate, with the row time it was taken at: rows between two readings
+    /// of the counters carry it, as the assembler carries raw fields.
+    last_clip_rate: Option<(f64, f64)>,
+    /// The servo outputs of the armed rows of the last [`JUDGED_SPAN_S`].
+    outputs: SpanMean<8>,
+    /// Roll and pitch errors of the rows of the last [`JUDGED_SPAN_S`].
+    attitude_errors: SpanMean<2>,
     pack: PackFit,
     last_t: Option<f64>,
     /// The pack's cells, taken from the vehicle at this boot's first armed row: before
     /// it, and after a reboot (perhaps on another pack), nothing is per cell.
     cells: Option<u8>,
 }
+
+/// Seconds over which motor outputs and attitude errors are averaged: the defaults'
+/// bounds on them were chosen on one-second rows, and rows shorter than that are judged
+/// on the same one-second means, refreshed every row. A real motor touches its ceiling,
+/// and a hand-flown quad lags its target by 20°, for a fraction of a second in a hard
+/// manoeuvre; ArduCopter's own thrust-loss check waits for a second of saturation
+/// (`THRUST_LOSS_CHECK_TRIGGER_SEC`). At 1 row/s this is the row itself.
+const JUDGED_SPAN_S: f64 = 1.0;
 
 /// Seconds of flight the pack's voltage-against-current fit remembers: long enough to
 /// average over manoeuvres, short enough to follow the pack discharging.
@@ -52,6 +69,13 @@ const PACK_WARMUP_S: f64 = 20.0;
 /// Volts per cell off the line at which a row counts half in the fit: a healthy pack's
 /// rows stay within a few hundredths of its line.
 const PACK_OUTLIER_V: f64 = 0.1;
+/// Volts per cell off the line beyond which a row does not enter the fit at all: the
+/// bound of `multirotor.battery-sag`, so a row that rule flags never teaches the fit
+/// that sagging is normal (the higher current a sagging pack draws would otherwise
+/// steepen the line, and the pack recovered would look sagged at its usual current).
+const PACK_REJECT_V: f64 = 0.25;
+/// Standard deviations of the fitted currents below their mean where the line stops.
+const PACK_SPREAD_SD: f64 = 2.0;
 
 /// This flight's pack: volts per cell against current, fitted on the rows flown so far
 /// with exponential forgetting (a line whose slope is the internal resistance per cell).
@@ -78,13 +102,22 @@ impl PackFit {
         } else {
             0.0
         };
-        Some(self.mean_v - r * (i - self.mean_i))
+        // Below the currents the fit has seen, the line is an extrapolation that a
+        // lightly loaded pack (a descent, motors spooling down at touch-down) does not
+        // follow: its voltage is taken at the lowest current the fit knows, which is
+        // never above what the pack gives with less load.
+        let lowest = self.mean_i - PACK_SPREAD_SD * self.var_i.sqrt();
+        Some(self.mean_v - r * (i.max(lowest) - self.mean_i))
     }
 
     /// Takes one row in, with `trust` (0–1) its weight against a row on the line.
     fn add(&mut self, i: f64, v: f64, dt: f64, trust: f64) {
         let keep = (-dt / PACK_MEMORY_S).exp();
         let w = self.weight * keep + trust;
+        self.seconds += dt;
+        if w <= 0.0 {
+            return;
+        }
         let a = trust / w;
         let (di, dv) = (i - self.mean_i, v - self.mean_v);
         self.mean_i += a * di;
@@ -92,7 +125,6 @@ impl PackFit {
         self.cov_vi = (1.0 - a) * (self.cov_vi + a * di * dv);
         self.var_i = (1.0 - a) * (self.var_i + a * di * di);
         self.weight = w;
-        self.seconds += dt;
     }
 }
 
@@ -101,6 +133,9 @@ impl Deriver {
     /// counters after it. The pack is the same one.
     pub fn reset(&mut self) {
         self.last_clips = None;
+        self.last_clip_rate = None;
+        self.outputs.clear();
+        self.attitude_errors.clear();
         self.last_t = None;
     }
 
@@ -121,11 +156,25 @@ impl Deriver {
     /// that drive motors, `cells` the pack's cells in series as the vehicle's identity
     /// knows them.
     pub fn derive(&mut self, row: &mut Row, motor_servos: Option<&[usize]>, cells: Option<u8>) {
-        if let (Some(a), Some(t)) = (row.get(Field::Roll), row.get(Field::NavRoll)) {
-            set(row, Field::RollError, a - t);
-        }
-        if let (Some(a), Some(t)) = (row.get(Field::Pitch), row.get(Field::NavPitch)) {
-            set(row, Field::PitchError, a - t);
+        let error = |a: Field, t: Field| match (row.get(a), row.get(t)) {
+            (Some(a), Some(t)) => a - t,
+            _ => f64::NAN,
+        };
+        let errors = [
+            error(Field::Roll, Field::NavRoll),
+            error(Field::Pitch, Field::NavPitch),
+        ];
+        self.attitude_errors.push(row.t, errors);
+        for (i, f) in [Field::RollError, Field::PitchError]
+            .into_iter()
+            .enumerate()
+        {
+            // This row's own error must be there; the mean is over the last second.
+            if errors[i].is_finite() {
+                if let Some(mean) = self.attitude_errors.mean(i) {
+                    set(row, f, mean);
+                }
+            }
         }
         if let Some((accel, gyro)) = imu_disagreement(row) {
             set(row, Field::AccelDisagreement, accel);
@@ -136,10 +185,12 @@ impl Deriver {
         }
         // Disarmed motors sit at their minimum; the spread means nothing then.
         if let (Some(true), Some(servos)) = (row.armed, motor_servos) {
-            if let Some((min, max)) = motor_range(row, servos) {
+            if let Some((min, max)) = self.motor_range(row, servos) {
                 set(row, Field::MotorMax, max);
                 set(row, Field::MotorSpread, max - min);
             }
+        } else {
+            self.outputs.clear();
         }
         if row.armed == Some(true) && self.cells.is_none() {
             self.cells = cells.filter(|c| *c > 0);
@@ -157,7 +208,13 @@ impl Deriver {
                     // A row far off the line (a sagging cell) weighs little in the fit:
                     // the fit is what the pack should give, not what it gives while
                     // failing.
-                    let trust = sag.map_or(1.0, |s| 1.0 / (1.0 + (s / PACK_OUTLIER_V).powi(2)));
+                    let trust = sag.map_or(1.0, |s| {
+                        if s.abs() > PACK_REJECT_V {
+                            0.0
+                        } else {
+                            1.0 / (1.0 + (s / PACK_OUTLIER_V).powi(2))
+                        }
+                    });
                     self.pack.add(i, per_cell, self.period(row.t), trust);
                 }
                 (false, _) => self.new_flight(),
@@ -174,10 +231,16 @@ impl Deriver {
                 let dt = row.t - t0;
                 // A counter that went down was reset (a reboot the stream did not mark).
                 if dt > 0.0 && c >= c0 {
-                    set(row, Field::ClipRate, (c - c0) / dt);
+                    let rate = (c - c0) / dt;
+                    set(row, Field::ClipRate, rate);
+                    self.last_clip_rate = Some((row.t, rate));
                 }
             }
             self.last_clips = Some((row.t, c));
+        } else if let Some((t0, rate)) = self.last_clip_rate {
+            if row.t - t0 < HOLD_S - 1e-9 {
+                set(row, Field::ClipRate, rate);
+            }
         }
     }
 }
@@ -202,17 +265,75 @@ fn gps_offset(row: &Row) -> Option<f64> {
 
 /// Lowest and highest output of the motors, as a share of their range; `None` unless at
 /// least two motors report, every one of them driven (an output at 0 is not).
-fn motor_range(row: &Row, servos: &[usize]) -> Option<(f64, f64)> {
-    if servos.len() < 2 {
-        return None;
+impl Deriver {
+    /// The lowest and highest motor output (% of the PWM range) over the last
+    /// [`JUDGED_SPAN_S`]: each motor's mean over the rows of that span.
+    fn motor_range(&mut self, row: &Row, servos: &[usize]) -> Option<(f64, f64)> {
+        let mut now = [f64::NAN; 8];
+        for (slot, f) in now.iter_mut().zip(Field::SERVOS) {
+            // An output at 0 is a channel with nothing configured.
+            *slot = row.get(f).filter(|v| *v > 0.0).unwrap_or(f64::NAN);
+        }
+        self.outputs.push(row.t, now);
+        if servos.len() < 2 {
+            return None;
+        }
+        let mut range = (f64::MAX, f64::MIN);
+        for &i in servos {
+            // This row's output must be there: a motor the row does not report is not
+            // judged on older readings alone.
+            if !now.get(i)?.is_finite() {
+                return None;
+            }
+            let us = self.outputs.mean(i)?;
+            let share = (us - PWM_MIN_US) / PWM_RANGE_US * 100.0;
+            range = (range.0.min(share), range.1.max(share));
+        }
+        Some(range)
     }
-    let mut range = (f64::MAX, f64::MIN);
-    for &i in servos {
-        let us = row.get(*Field::SERVOS.get(i)?).filter(|v| *v > 0.0)?;
-        let share = (us - PWM_MIN_US) / PWM_RANGE_US * 100.0;
-        range = (range.0.min(share), range.1.max(share));
+}
+
+/// The mean of each of `N` values over the rows of the last [`JUDGED_SPAN_S`].
+#[derive(Debug)]
+struct SpanMean<const N: usize> {
+    rows: VecDeque<(f64, [f64; N])>,
+}
+
+impl<const N: usize> Default for SpanMean<N> {
+    fn default() -> Self {
+        SpanMean {
+            rows: VecDeque::new(),
+        }
     }
-    Some(range)
+}
+
+impl<const N: usize> SpanMean<N> {
+    fn clear(&mut self) {
+        self.rows.clear();
+    }
+
+    /// Takes in the row at `t` (NaN: not read), forgetting rows a span or more before it
+    /// and rows from after it (a clock that went back).
+    fn push(&mut self, t: f64, values: [f64; N]) {
+        while self
+            .rows
+            .front()
+            .is_some_and(|(t0, _)| !(t - t0 < JUDGED_SPAN_S - 1e-9 && *t0 <= t))
+        {
+            self.rows.pop_front();
+        }
+        self.rows.push_back((t, values));
+    }
+
+    /// The mean of value `i` over the rows that read it.
+    fn mean(&self, i: usize) -> Option<f64> {
+        let (sum, n) = self
+            .rows
+            .iter()
+            .filter_map(|(_, v)| v.get(i).copied().filter(|x| x.is_finite()))
+            .fold((0.0, 0u32), |(s, n), x| (s + x, n + 1));
+        (n > 0).then(|| sum / f64::from(n))
+    }
 }
 
 /// Distance on the ground between two WGS-84 points, metres (equirectangular: exact
@@ -354,6 +475,55 @@ mod tests {
         let mut c = row(3.0, &[(Field::Clipping0, 100.0)]);
         d.derive(&mut c, None, None);
         assert_eq!(c.get(Field::ClipRate), None);
+    }
+
+    /// Volts per cell of a 4S pack with 5 mΩ a cell, at `amps`.
+    fn healthy(amps: f64) -> f64 {
+        4.1 - 0.005 * amps
+    }
+
+    fn flying(t: f64, amps: f64, per_cell: f64) -> Row {
+        let mut r = row(
+            t,
+            &[
+                (Field::BatteryVoltage, per_cell * 4.0),
+                (Field::BatteryCurrent, amps),
+                (Field::Landed, 0.0),
+            ],
+        );
+        r.armed = Some(true);
+        r
+    }
+
+    #[test]
+    fn a_sag_does_not_teach_the_pack_fit_and_a_light_load_is_not_a_sag() {
+        let mut d = Deriver::default();
+        let mut t = 0.0;
+        let mut step = |d: &mut Deriver, amps: f64, per_cell: f64| {
+            let mut r = flying(t, amps, per_cell);
+            d.derive(&mut r, None, Some(4));
+            t += 0.2;
+            r.get(Field::CellSag)
+        };
+        // A minute of ordinary flight, 20–22 A.
+        for i in 0..300 {
+            let amps = 21.0 + f64::from(i % 5) * 0.5 - 1.0;
+            step(&mut d, amps, healthy(amps));
+        }
+        // 40 s of a failing pack: 0.6 V per cell down, drawing more current to make up.
+        let mut during = Vec::new();
+        for _ in 0..200 {
+            during.extend(step(&mut d, 25.0, healthy(25.0) - 0.6));
+        }
+        assert!(during.iter().all(|s| *s > 0.5), "{during:?}");
+        // Recovered at its usual current: on its line again.
+        for _ in 0..50 {
+            let sag = step(&mut d, 19.0, healthy(19.0)).unwrap_or(f64::NAN);
+            assert!(sag.abs() < 0.05, "{sag}");
+        }
+        // Motors spooling down at touch-down, far below any current the fit saw.
+        let sag = step(&mut d, 0.5, healthy(0.5)).unwrap_or(f64::NAN);
+        assert!(sag < 0.05, "{sag}");
     }
 
     #[test]

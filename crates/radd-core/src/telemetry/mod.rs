@@ -9,7 +9,7 @@ pub mod row;
 pub mod statustext;
 pub mod watchdog;
 
-pub use assemble::{Assembler, AssemblerConfig, ClockStats, Notice};
+pub use assemble::{Assembler, AssemblerConfig, ClockStats, DEFAULT_RATE_HZ, Notice};
 pub use field::{Combine, FIELDS, Field, FieldInfo};
 pub use row::{Latency, MessageGap, Phase, Row, TextEvent};
 pub use watchdog::Silence;

@@ -5,6 +5,13 @@ use serde::{Deserialize, Serialize};
 use super::field::{FIELDS, Field};
 use crate::vehicle::ArmedBy;
 
+/// A row without a reading of a field carries the field's value from a row that began
+/// less than this long before it: a stream slower than the row rate (SYS_STATUS at 2 Hz
+/// under 5 Hz rows) then reads as the state it last reported, as a one-second row would
+/// have averaged it, instead of flickering between a value and nothing. At 1 row/s no
+/// earlier row is that close, so nothing is carried.
+pub const HOLD_S: f64 = 1.0;
+
 /// Mission phase, derived online by [`crate::phase::PhaseTracker`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Phase {

@@ -93,8 +93,19 @@ pub fn flight(file: &str) -> Flight {
 
 /// Rows of a file through the same pipeline every command uses.
 pub fn rows_of(path: &Path) -> Vec<Row> {
+    rows_at(path, AssemblerConfig::default().rate_hz)
+}
+
+/// [`rows_of`] at `rate_hz` rows a second.
+pub fn rows_at(path: &Path, rate_hz: f64) -> Vec<Row> {
     let source = source::open_file(path, &OpenOptions::default()).expect("open");
-    let mut stream = RowStream::new(source, AssemblerConfig::default());
+    let mut stream = RowStream::new(
+        source,
+        AssemblerConfig {
+            rate_hz,
+            ..AssemblerConfig::default()
+        },
+    );
     let mut rows = Vec::new();
     for_each_row(
         &mut stream,

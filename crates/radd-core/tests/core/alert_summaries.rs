@@ -90,7 +90,7 @@ fn a_sagging_battery_is_told_per_cell_against_its_current() {
         "sitl-frames/f_quad4s_battery_sag_01.tlog",
         false,
         Severity::Warning,
-        &["battery 3.55 V/cell at 26.6 A, 0.63 V below this flight's level at that current"],
+        &["battery 3.55 V/cell at 26.6 A, 0.65 V below this flight's level at that current"],
     );
 }
 

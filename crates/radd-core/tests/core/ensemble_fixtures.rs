@@ -249,3 +249,38 @@ fn a_row_missing_a_feature_is_not_scored_and_says_which() {
     assert!(s.score(&row).not_scored.is_none());
     let _ = EXTENDED;
 }
+
+#[test]
+fn on_rows_shorter_than_its_own_a_model_needs_the_most_of_one_of_its_rows_to_flag() {
+    use radd_core::judge::ensemble::Scorer;
+    let model = Model::builtin();
+    let normal = &fixtures().normal[4];
+    // A mid-flight row the model finds ordinary.
+    let ordinary = normal
+        .rows
+        .iter()
+        .skip(normal.rows.len() / 3)
+        .find(|r| r.phase == Phase::OnMission && !Scorer::new(&*model).score(r).anomalous)
+        .expect("an ordinary row")
+        .clone();
+    let mut odd = ordinary.clone();
+    odd.set(Field::Servo1, 2000.0);
+    odd.set(Field::Servo2, 1000.0);
+    let flags = |step: f64| -> Vec<bool> {
+        let mut scorer = Scorer::new(&*model);
+        [&ordinary, &ordinary, &ordinary, &ordinary, &odd, &odd, &odd]
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let mut r = (*r).clone();
+                r.t = ordinary.t + i as f64 * step;
+                scorer.score(&r).anomalous
+            })
+            .collect()
+    };
+    // Rows of its own length (1 s): each row is judged on its own.
+    assert_eq!(flags(1.0), [false, false, false, false, true, true, true]);
+    // 0.2-s rows: one odd row among a second of ordinary ones is not enough; three of
+    // the last five are.
+    assert_eq!(flags(0.2), [false, false, false, false, false, false, true]);
+}

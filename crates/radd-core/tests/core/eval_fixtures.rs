@@ -2,21 +2,32 @@
 //!
 //! With the defaults (rules that hold on any multirotor, chosen on the quads of
 //! fixtures/sitl): not one alert on any normal flight of any frame, the frames of
-//! fixtures/frames.toml all held out, and an alert within 3 s of every fault that shows in
-//! a universal quantity. With the SITL quad's own rules and model (what `radd learn`
-//! makes of a vehicle): an alert within 5 s of each of its faults (the moderate wind
-//! aside), and no alert on its held-out normal flights.
+//! fixtures/frames.toml all held out, and at the default 5 rows/s an alert within 2 s of
+//! every fault that shows in a universal quantity, 1.5 s at the median. With the SITL
+//! quad's own rules and model (what `radd learn` makes of a vehicle), at the 1 row/s it
+//! was learnt at: an alert within 5 s of each of its faults (the moderate wind aside), and
+//! no alert on its held-out normal flights.
 
 use crate::common;
 
 use radd_core::eval::{self, FaultKind, FlightKind, Report};
 use radd_core::judge::engine::{EngineConfig, judge_file};
+use radd_core::judge::window::{WindowConfig, default_rows_at, default_window};
+use radd_core::telemetry::DEFAULT_RATE_HZ;
 
-fn evaluate(manifest: &str, cfg: &EngineConfig) -> Report {
+/// The manifest judged at `rate` rows a second with the default window at that rate.
+fn evaluate(manifest: &str, cfg: &EngineConfig, rate: f64) -> Report {
     let manifest = common::root().join(manifest);
     let (m, base) = eval::load_manifest(&manifest).expect("manifest");
-    eval::evaluate(&m, &base, cfg.window, 1.0, &[], |p| {
-        judge_file(p, cfg, 1.0, |_| {})
+    let cfg = EngineConfig {
+        window: WindowConfig {
+            length: default_rows_at(rate),
+            ..default_window()
+        },
+        ..cfg.clone()
+    };
+    eval::evaluate(&m, &base, cfg.window, 1.0 / rate, &[], |p| {
+        judge_file(p, &cfg, rate, |_| {})
     })
     .expect("eval")
 }
@@ -35,12 +46,13 @@ fn seen_by_defaults(kind: FaultKind) -> bool {
 }
 
 #[test]
-fn defaults_are_quiet_on_every_frame_and_alert_within_3_s() {
+fn defaults_are_quiet_on_every_frame_and_alert_within_2_s() {
     let cfg = EngineConfig::default();
     let mut faults = 0;
     let mut normals = 0;
+    let mut times = Vec::new();
     for manifest in ["fixtures/manifest.toml", "fixtures/frames.toml"] {
-        let report = evaluate(manifest, &cfg);
+        let report = evaluate(manifest, &cfg, DEFAULT_RATE_HZ);
         for f in &report.flights {
             let (variant, rules) = &f.scores[1];
             assert_eq!(variant, "rules only");
@@ -59,7 +71,8 @@ fn defaults_are_quiet_on_every_frame_and_alert_within_3_s() {
                         let t = t.unwrap_or_else(|| {
                             panic!("{name}: no alert for the {:?} fault", w.kind)
                         });
-                        assert!(t <= 3.0, "{name}: first alert {t:.1} s after the onset");
+                        assert!(t <= 2.0, "{name}: first alert {t:.1} s after the onset");
+                        times.push(t);
                         faults += 1;
                     }
                 }
@@ -67,6 +80,8 @@ fn defaults_are_quiet_on_every_frame_and_alert_within_3_s() {
         }
     }
     assert_eq!(faults, 5, "crash, quad baro, hexa motor, hexa baro, 4S sag");
+    times.sort_by(f64::total_cmp);
+    assert!(times[times.len() / 2] <= 1.5, "median of {times:?}");
     assert_eq!(
         normals, 29,
         "21 normal flights of the SITL quads, 8 of other frames"
@@ -85,7 +100,7 @@ fn the_sitl_quads_own_rules_and_model_alert_within_5_s() {
         model: Some(common::builtin_model()),
         ..EngineConfig::default()
     };
-    let report = evaluate("fixtures/manifest.toml", &cfg);
+    let report = evaluate("fixtures/manifest.toml", &cfg, 1.0);
     let mut checked_faults = 0;
     let mut checked_normals = 0;
     for f in &report.flights {

@@ -2,6 +2,7 @@
 //! file, and the per-stream [`Scorer`].
 
 use std::collections::BTreeMap;
+use std::collections::VecDeque;
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -140,6 +141,11 @@ pub struct Provenance {
     pub created: String,
     pub command: String,
     pub radd_version: String,
+    /// Rows per second of the flights it was trained on (`None`: a model written before
+    /// radd kept it, trained at 1). It judges rows of the same length: on shorter rows
+    /// its features swing wider and the window's rows are no longer independent votes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rows_per_second: Option<f64>,
 }
 
 /// A trained ensemble: the shared reference points and scaler, and its detectors in vote
@@ -518,8 +524,14 @@ impl Model {
             created: crate::files::rfc3339_utc(std::time::SystemTime::now()),
             command: command.into(),
             radd_version: env!("CARGO_PKG_VERSION").into(),
+            rows_per_second: flights.first().map(Flight::rows_per_second),
         };
         Ok(model)
+    }
+
+    /// Rows per second it was trained on, and judges at.
+    pub fn rows_per_second(&self) -> f64 {
+        self.provenance.rows_per_second.unwrap_or(1.0)
     }
 
     /// The built-in model, parsed once and shared.
@@ -857,6 +869,9 @@ pub struct Scorer<M: Deref<Target = Model>> {
     z: Vec<f64>,
     knn: Vec<(usize, f64)>,
     neighbours: Scratch,
+    /// Times and raw verdicts of the rows scored within the last of the model's own rows
+    /// (one second for a model trained at 1 row/s).
+    recent: VecDeque<(f64, bool)>,
 }
 
 impl<M: Deref<Target = Model>> Scorer<M> {
@@ -870,6 +885,7 @@ impl<M: Deref<Target = Model>> Scorer<M> {
             z: vec![0.0; n],
             knn,
             neighbours: Scratch::default(),
+            recent: VecDeque::new(),
         }
     }
 
@@ -886,9 +902,32 @@ impl<M: Deref<Target = Model>> Scorer<M> {
             return Verdict::not_scored(format!("{} rows are not judged by this model", row.phase));
         }
         if let Err(why) = extracted {
+            self.recent.clear();
             return Verdict::not_scored(why.to_string());
         }
-        self.judge()
+        let mut verdict = self.judge();
+        if verdict.not_scored.is_none() {
+            verdict.anomalous = self.over_own_row(row.t, verdict.anomalous);
+        }
+        verdict
+    }
+
+    /// The verdict on rows shorter than the model's own: the majority of the raw verdicts
+    /// over the last of its rows. A model trained on one-second rows flags a few per
+    /// cent of their noise; on 0.2-s rows each one averages less away, and adjacent rows
+    /// flag together, so single raw flags are the noise the model was never shown.
+    fn over_own_row(&mut self, t: f64, anomalous: bool) -> bool {
+        let own = 1.0 / self.model.rows_per_second();
+        while self
+            .recent
+            .front()
+            .is_some_and(|&(t0, _)| !(t - t0 < own - 1e-9 && t0 <= t))
+        {
+            self.recent.pop_front();
+        }
+        self.recent.push_back((t, anomalous));
+        let flagged = self.recent.iter().filter(|(_, a)| *a).count();
+        flagged * 2 > self.recent.len()
     }
 
     /// Judges one row of already computed features (in the model's feature order), with
