@@ -16,7 +16,8 @@ use radd_core::judge::ensemble::Model;
 use radd_core::judge::matrix::{Cell, Judged};
 use radd_core::judge::signals::{self, DEFAULT_HALF_WIDTH_S, PlotId, Signals};
 use radd_core::judge::window::{
-    Alert, AlertKind, Change, MAX_WINDOW, Window, WindowConfig, alerts_over, summarise,
+    Alert, AlertKind, Change, MAX_WINDOW, Window, WindowConfig, alerts_over, hysteresis_at,
+    summarise,
 };
 use radd_core::source::live::{LinkHandle, LinkStatus};
 use radd_core::telemetry::Phase;
@@ -1144,11 +1145,7 @@ impl App {
 
     pub fn set_window(&mut self, length: usize, threshold: f64) {
         let threshold = threshold.clamp(threshold_at_step(1), 1.0);
-        let hysteresis = if self.hysteresis < threshold {
-            self.hysteresis
-        } else {
-            0.0
-        };
+        let hysteresis = hysteresis_at(threshold, self.hysteresis);
         match WindowConfig::new(length.clamp(1, MAX_WINDOW), threshold, hysteresis) {
             Ok(w) => {
                 if w != self.window {

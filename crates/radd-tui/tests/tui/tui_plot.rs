@@ -5,6 +5,8 @@
 use crate::common;
 
 use radd_core::judge::engine::{EngineConfig, judge_file};
+use radd_core::judge::window::{WindowConfig, default_rows_at, default_window};
+use radd_core::telemetry::DEFAULT_RATE_HZ;
 use radd_tui::theme::Theme;
 use radd_tui::{App, Mode, Options};
 use ratatui::Terminal;
@@ -16,14 +18,17 @@ fn app_for(file: &str, no_color: bool) -> App {
     let rows = judge_file(
         &common::fixtures().join(file),
         &EngineConfig::default(),
-        1.0,
+        DEFAULT_RATE_HZ,
         |_| {},
     )
     .unwrap();
     let mut app = App::new(Options {
         mode: Mode::Review,
         source: file.into(),
-        window: radd_core::judge::window::default_window(),
+        window: WindowConfig {
+            length: default_rows_at(DEFAULT_RATE_HZ),
+            ..default_window()
+        },
         theme: Theme::builtin("dark").unwrap(),
         no_color,
         history: usize::MAX,

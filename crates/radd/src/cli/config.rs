@@ -139,14 +139,18 @@ pub fn apply_watch_config(args: &mut WatchArgs, m: &clap::ArgMatches) -> anyhow:
         }
         None => None,
     };
-    take!("window", args.judge.window, window);
+    take!("window", args.judge.window, window.map(Some));
     take!("threshold", args.judge.threshold, cfg.threshold);
-    take!("hysteresis", args.judge.hysteresis, cfg.hysteresis);
+    take!(
+        "hysteresis",
+        args.judge.hysteresis,
+        cfg.hysteresis.map(Some)
+    );
     take!("no_request", args.src.no_request, cfg.no_request);
     let rate = cfg
         .rate
         .map(|r| parse::rate(&r.to_string()).map_err(|e| bad("rate", e)));
-    take!("rate", args.src.rate, rate.transpose()?);
+    take!("rate", args.src.rate, rate.transpose()?.map(Some));
     let reconnect = cfg
         .reconnect_for
         .map(|r| parse::reconnect_for(&r.as_arg()).map_err(|e| bad("reconnect_for", e)));

@@ -83,6 +83,9 @@ pub struct LearnArgs {
     /// Where to write the profile (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Rows per second to learn at; the profile is judged at the same rate.
+    #[arg(long, default_value_t = radd_core::judge::profile::LEARN_RATE_HZ, value_parser = parse::rate)]
+    pub rate: f64,
 }
 
 #[derive(Subcommand)]
@@ -189,9 +192,10 @@ pub struct SourceArgs {
     /// A log file (.tlog, DataFlash .bin, CSV; `-` for stdin, or a pipe) or a link:
     /// tcp:HOST:PORT, tcpin:ADDR:PORT, udpin:ADDR:PORT, udpout:ADDR:PORT, serial:DEV:BAUD.
     pub source: String,
-    /// Rows per second.
-    #[arg(long, default_value_t = 1.0, value_parser = parse::rate)]
-    pub rate: f64,
+    /// Rows per second of a MAVLink link, tlog or DataFlash log (default: 5, or the rate a
+    /// --model or --profile was learnt at). A CSV's rows are its own, one a second.
+    #[arg(long, value_parser = parse::rate)]
+    pub rate: Option<f64>,
     /// Keep reading a log file that is still being written.
     #[arg(long)]
     pub follow: bool,
@@ -243,14 +247,16 @@ pub struct JudgeArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "model")]
     pub profile: Option<PathBuf>,
     /// Window length: rows (`5`), or seconds (`2s`: the same time at any --rate).
-    #[arg(long, default_value_t = WindowLength::Rows(window::DEFAULT_WINDOW), value_parser = WindowLength::parse)]
-    pub window: WindowLength,
+    /// Default: 2 s, and at least 5 rows (5 rows at 1 row/s).
+    #[arg(long, value_parser = WindowLength::parse)]
+    pub window: Option<WindowLength>,
     /// Share of anomalous rows in the window that raises an alert.
     #[arg(long, default_value_t = window::DEFAULT_THRESHOLD)]
     pub threshold: f64,
-    /// An alert clears when the share drops below threshold minus this.
-    #[arg(long, default_value_t = window::DEFAULT_HYSTERESIS)]
-    pub hysteresis: f64,
+    /// An alert clears when the share drops below threshold minus this (default: 0.3,
+    /// or half the threshold when that is less).
+    #[arg(long)]
+    pub hysteresis: Option<f64>,
 }
 
 #[derive(clap::Args)]
@@ -306,9 +312,10 @@ pub struct EvalArgs {
     pub manifest: PathBuf,
     #[command(flatten)]
     pub judge: JudgeArgs,
-    /// Rows per second.
-    #[arg(long, default_value_t = 1.0, value_parser = parse::rate)]
-    pub rate: f64,
+    /// Rows per second of every flight (default: 5, or the rate a --model or --profile
+    /// was learnt at). A CSV's rows are its own, one a second.
+    #[arg(long, value_parser = parse::rate)]
+    pub rate: Option<f64>,
     #[arg(long, value_enum, default_value_t = EvalFormat::Table)]
     pub format: EvalFormat,
 }
@@ -325,9 +332,10 @@ pub struct TuiArgs {
     /// one it was learnt on.
     #[arg(long, value_name = "FILE", conflicts_with = "model")]
     pub profile: Option<PathBuf>,
-    /// Window length in rows (keys `<` `>` change it).
-    #[arg(long, default_value_t = window::DEFAULT_WINDOW)]
-    pub window: usize,
+    /// Window length: rows (`5`), or seconds (`2s`); keys `<` `>` change it. Default:
+    /// 2 s, and at least 5 rows.
+    #[arg(long, value_parser = WindowLength::parse)]
+    pub window: Option<WindowLength>,
     /// Share of anomalous rows in the window that raises an alert (keys `[` `]`).
     #[arg(long, default_value_t = window::DEFAULT_THRESHOLD)]
     pub threshold: f64,
@@ -353,9 +361,9 @@ pub struct ViewArgs {
 
 #[derive(clap::Args)]
 pub struct DemoArgs {
-    /// Rows per second.
-    #[arg(long, default_value_t = 1.0, value_parser = parse::rate)]
-    pub rate: f64,
+    /// Rows per second (default: the rate the built-in model was learnt at, 1).
+    #[arg(long, value_parser = parse::rate)]
+    pub rate: Option<f64>,
     #[command(flatten)]
     pub tui: TuiArgs,
 }
@@ -414,9 +422,11 @@ impl JudgeArgs {
     /// The window settings are out of range.
     pub fn engine_config(&self, rate_hz: f64) -> Result<EngineConfig, WindowError> {
         let window = WindowConfig::new(
-            self.window.rows_at(rate_hz),
+            WindowLength::rows_or_default(self.window, rate_hz),
             self.threshold,
-            self.hysteresis,
+            self.hysteresis.unwrap_or_else(|| {
+                window::hysteresis_at(self.threshold, window::DEFAULT_HYSTERESIS)
+            }),
         )?;
         Ok(EngineConfig {
             rules: self.rules.clone(),

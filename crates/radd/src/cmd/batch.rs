@@ -15,15 +15,16 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use radd_core::StopToken;
-use radd_core::judge::engine::Engine;
+use radd_core::judge::engine::Judge;
 use radd_core::judge::window::{Alert, AlertState, SeverityFilter};
 use radd_core::source::sniff;
+use radd_core::telemetry::DEFAULT_RATE_HZ;
 use radd_core::telemetry::Phase;
 use radd_core::text::sanitize;
 use radd_tui::format::{count, fmt_t};
 
 use super::outcome::{EXIT_ALERT, EXIT_ERROR, Outcome};
-use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, judge_stream, open_stream};
+use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, judge_stream, open_judged_with};
 use crate::cli::{CheckArgs, SourceArgs};
 use crate::report::json::JsonlOut;
 use crate::report::{Format, Sink, csv};
@@ -70,9 +71,9 @@ pub fn wants_batch(args: &CheckArgs) -> bool {
 /// # Errors
 /// The engine cannot be set up, a link is named among logs, or stdout cannot be written.
 pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
-    let cfg = args.judge.engine_config(args.src.rate)?;
-    // Rules and model read once; each log is judged by a fresh clone of it.
-    let engine = Engine::new(&cfg)?;
+    // Rules and model read once; each log is judged by a fresh clone of them, with a
+    // window counted in that log's rows (a CSV's are its own).
+    let judge = Judge::new(&args.judge.engine_config(DEFAULT_RATE_HZ)?)?;
     let mut named = vec![PathBuf::from(&args.src.source)];
     named.extend(args.more.iter().cloned());
     let Found { logs, unreadable } = find_logs(&named)?;
@@ -106,14 +107,14 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     }
     let (tx, rx) = mpsc::channel::<(usize, LogReport)>();
     std::thread::scope(|scope| -> anyhow::Result<()> {
-        let (logs, engine) = (&logs, &engine);
+        let (logs, judge) = (&logs, &judge);
         scope.spawn(move || {
             pool.install(|| {
                 logs.par_iter()
                     .enumerate()
                     .for_each_with(tx, |tx, (i, path)| {
                         if !stop.is_stopped() {
-                            let _ = tx.send((i, judge_log(path, args, engine.clone(), stop)));
+                            let _ = tx.send((i, judge_log(path, args, judge.clone(), stop)));
                         }
                     });
             });
@@ -190,7 +191,7 @@ fn looks_like_a_log(path: &Path) -> bool {
         .is_ok_and(|_| sniff(&head).is_some())
 }
 
-fn judge_log(path: &Path, args: &CheckArgs, mut engine: Engine, stop: &StopToken) -> LogReport {
+fn judge_log(path: &Path, args: &CheckArgs, judge: Judge, stop: &StopToken) -> LogReport {
     let file = path.display().to_string();
     let failed = |error: String, said: Vec<String>| LogReport {
         file: file.clone(),
@@ -204,10 +205,11 @@ fn judge_log(path: &Path, args: &CheckArgs, mut engine: Engine, stop: &StopToken
         follow: false,
         ..args.src.clone()
     };
-    let mut stream = match open_stream(&src, stop, Some(DEFAULT_GIVE_UP)) {
-        Ok(s) => s,
-        Err(e) => return failed(format!("{e:#}"), Vec::new()),
-    };
+    let (mut engine, mut stream) =
+        match open_judged_with(&src, &args.judge, judge, stop, Some(DEFAULT_GIVE_UP)) {
+            Ok(s) => s,
+            Err(e) => return failed(format!("{e:#}"), Vec::new()),
+        };
     let mut say = Say::keep(args.src.verbose);
     let records = Vec::new();
     let sink = Sink::new(records, Format::Jsonl, args.alerts_only, false);

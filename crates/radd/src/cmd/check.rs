@@ -3,11 +3,10 @@
 use std::io::{self, BufWriter};
 
 use radd_core::StopToken;
-use radd_core::judge::engine::Engine;
 use radd_core::judge::window::{AlertState, SeverityFilter};
 
 use super::outcome::{Outcome, judged};
-use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, is_live, judge_stream, open_stream, summary};
+use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, is_live, judge_stream, open_judged, summary};
 use crate::cli::CheckArgs;
 use crate::report::Sink;
 
@@ -17,9 +16,8 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     if super::batch::wants_batch(args) {
         return super::batch::run(args, stop);
     }
-    let cfg = args.judge.engine_config(args.src.rate)?;
-    let mut engine = Engine::new(&cfg)?;
-    let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
+    let (mut engine, mut stream) =
+        open_judged(&args.src, &args.judge, stop, Some(DEFAULT_GIVE_UP))?;
     let out = BufWriter::new(io::stdout().lock());
     let mut sink = Sink::new(out, args.format, args.alerts_only, is_live(&args.src))?;
     let mut raised = false;

@@ -2,7 +2,7 @@
 //! vehicle's identity) from normal flights of one vehicle.
 
 use radd_core::judge::profile::{self, LearnError};
-use radd_core::stream::{ReadError, read_flight};
+use radd_core::stream::{ReadError, read_flight_at};
 use radd_core::text::sanitize;
 
 use super::outcome::Outcome;
@@ -14,7 +14,7 @@ use crate::cli::LearnArgs;
 pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
     let mut flights = Vec::with_capacity(args.logs.len());
     for log in &args.logs {
-        let flight = match read_flight(log) {
+        let flight = match read_flight_at(log, args.rate) {
             Ok(f) => f,
             Err(ReadError::NoRows { problems, .. }) => {
                 for p in &problems {

@@ -3,21 +3,19 @@
 
 use anyhow::Context;
 use radd_core::StopToken;
-use radd_core::judge::engine::Engine;
 use radd_core::judge::window::Change;
 use radd_core::vehicle::Vehicle;
 
 use super::outcome::{Outcome, judged};
-use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, judge_stream, open_stream, summary};
+use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, judge_stream, open_judged, summary};
 use crate::cli::ReportArgs;
 use crate::report::html::{self, Report};
 
 /// # Errors
 /// The engine or the source cannot be opened, or the report cannot be written.
 pub fn run(args: &ReportArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
-    let cfg = args.judge.engine_config(args.src.rate)?;
-    let mut engine = Engine::new(&cfg)?;
-    let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
+    let (mut engine, mut stream) =
+        open_judged(&args.src, &args.judge, stop, Some(DEFAULT_GIVE_UP))?;
     let mut rows = Vec::new();
     let mut alerts = Vec::new();
     let mut say = Say::stderr(args.src.verbose);

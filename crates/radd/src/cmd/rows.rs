@@ -6,7 +6,7 @@ use radd_core::StopToken;
 use radd_core::stream::for_each_row;
 
 use super::outcome::Outcome;
-use super::stream::{DEFAULT_GIVE_UP, Say, is_live, open_stream, report_note, summary};
+use super::stream::{DEFAULT_GIVE_UP, Say, is_live, open_stream, rate_for, report_note, summary};
 use crate::cli::{RowsArgs, RowsFormat};
 use crate::report::{csv, json};
 
@@ -27,7 +27,12 @@ impl<W: Write> RowsOut<W> {
 /// # Errors
 /// The source cannot be opened, or stdout cannot be written.
 pub fn run(args: &RowsArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
-    let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
+    let mut stream = open_stream(
+        &args.src,
+        rate_for(&args.src, None),
+        stop,
+        Some(DEFAULT_GIVE_UP),
+    )?;
     let live = is_live(&args.src);
     let out = BufWriter::new(io::stdout().lock());
     let mut out = match args.format {

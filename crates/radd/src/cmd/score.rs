@@ -26,8 +26,9 @@ pub fn run(args: &ScoreArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
             return Ok(Outcome::Failed);
         }
     };
+    let rate = args.src.rate.unwrap_or_else(|| model.rows_per_second());
     let mut scorer = Scorer::new(model);
-    let mut stream = open_stream(&args.src, stop, Some(DEFAULT_GIVE_UP))?;
+    let mut stream = open_stream(&args.src, rate, stop, Some(DEFAULT_GIVE_UP))?;
     let live = is_live(&args.src);
     let mut out = json::JsonlOut::new(BufWriter::new(io::stdout().lock()));
     let mut alerts = 0u64;

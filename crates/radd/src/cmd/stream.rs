@@ -5,31 +5,72 @@ use std::io::Write as _;
 use std::time::Duration;
 
 use radd_core::StopToken;
-use radd_core::judge::engine::Engine;
+use radd_core::judge::engine::{Engine, Judge};
 use radd_core::judge::matrix::Judged;
 use radd_core::judge::window::Change;
 use radd_core::source::live::LinkOptions;
 use radd_core::source::{OpenOptions, live};
 use radd_core::stream::{Note, RowStream};
-use radd_core::telemetry::AssemblerConfig;
+use radd_core::telemetry::{AssemblerConfig, DEFAULT_RATE_HZ};
 use radd_core::text::sanitize;
 use radd_core::vehicle::{Vehicle, VehicleKind};
 use radd_tui::format::count;
 
-use crate::cli::SourceArgs;
+use crate::cli::{JudgeArgs, SourceArgs};
 
 /// How long a live link may stay down before the commands that end with their input
 /// (`check`, `rows`, `score`) give up, unless `--reconnect-for` says otherwise. `tail`
 /// and `watch` keep reconnecting (a vehicle reboots for longer than this).
 pub const DEFAULT_GIVE_UP: Duration = Duration::from_secs(10);
 
-/// Opens the source the arguments name, as a row stream. `give_up`: how long a live link
-/// may be down when `--reconnect-for` is not given (`None`: for ever).
+/// The rows per second a stream is read at: `--rate`, else `judge`'s (the rate its model
+/// or profile was learnt at), else radd's default.
+pub fn rate_for(src: &SourceArgs, judge: Option<&Judge>) -> f64 {
+    src.rate
+        .unwrap_or_else(|| judge.map_or(DEFAULT_RATE_HZ, Judge::rows_per_second))
+}
+
+/// What a judging command runs: the judge the arguments name, the source read at its rate
+/// ([`rate_for`]), and the window counted in the rows that source gives.
+///
+/// # Errors
+/// The rules, model or profile cannot be read, the window is out of range, or the source
+/// cannot be opened.
+pub fn open_judged(
+    src: &SourceArgs,
+    judge: &JudgeArgs,
+    stop: &StopToken,
+    give_up: Option<Duration>,
+) -> anyhow::Result<(Engine, RowStream)> {
+    let judge_only = Judge::new(&judge.engine_config(DEFAULT_RATE_HZ)?)?;
+    open_judged_with(src, judge, judge_only, stop, give_up)
+}
+
+/// [`open_judged`] with the judge already made (one judge cloned for many logs).
+///
+/// # Errors
+/// The window is out of range, or the source cannot be opened.
+pub fn open_judged_with(
+    src: &SourceArgs,
+    args: &JudgeArgs,
+    judge: Judge,
+    stop: &StopToken,
+    give_up: Option<Duration>,
+) -> anyhow::Result<(Engine, RowStream)> {
+    let stream = open_stream(src, rate_for(src, Some(&judge)), stop, give_up)?;
+    let window = args.engine_config(stream.rows_per_second())?.window;
+    Ok((Engine::with_window(judge, window), stream))
+}
+
+/// Opens the source the arguments name, as a row stream of `rate_hz` rows a second.
+/// `give_up`: how long a live link may be down when `--reconnect-for` is not given
+/// (`None`: for ever).
 ///
 /// # Errors
 /// The file or link cannot be opened.
 pub fn open_stream(
     src: &SourceArgs,
+    rate_hz: f64,
     stop: &StopToken,
     give_up: Option<Duration>,
 ) -> anyhow::Result<RowStream> {
@@ -51,7 +92,7 @@ pub fn open_stream(
         &src.source,
         &opts,
         AssemblerConfig {
-            rate_hz: src.rate,
+            rate_hz,
             silence_s: src.silence,
             vehicle_sysid: src.vehicle_sysid,
         },

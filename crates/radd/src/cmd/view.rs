@@ -7,14 +7,14 @@ use radd_core::StopToken;
 use radd_core::judge::engine::{EngineConfig, Judge};
 use radd_core::judge::ensemble::Model;
 use radd_core::judge::rules::RuleSet;
-use radd_core::judge::window::{self, WindowConfig};
+use radd_core::judge::window::{self, WindowConfig, WindowLength};
 use radd_core::source::live::{self, LinkHandle};
 use radd_core::stream::RowStream;
 use radd_core::telemetry::AssemblerConfig;
 use radd_tui::{Mode, Options, theme};
 
 use super::outcome::Outcome;
-use super::stream::{DEFAULT_GIVE_UP, open_stream};
+use super::stream::{DEFAULT_GIVE_UP, open_stream, rate_for};
 use crate::cli::{DemoArgs, TuiArgs, ViewArgs};
 
 /// # Errors
@@ -31,8 +31,8 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
         Mode::Live => None,
         Mode::Review => Some(DEFAULT_GIVE_UP),
     };
-    let stream = open_stream(&args.src, stop, give_up)?;
-    let options = tui_options(mode, stream.describe(), stream.link(), &args.tui)?;
+    let stream = open_stream(&args.src, rate_for(&args.src, Some(&judge)), stop, give_up)?;
+    let options = tui_options(mode, &stream, stream.link(), &args.tui)?;
     let feed = radd_tui::judge_source(stream, stop.clone(), judge);
     radd_tui::run(options, &feed, stop)?;
     Ok(Outcome::Fine)
@@ -47,11 +47,11 @@ pub fn demo(args: &DemoArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let stream = RowStream::new(
         radd_tui::demo_source(),
         AssemblerConfig {
-            rate_hz: args.rate,
+            rate_hz: args.rate.unwrap_or_else(|| judge.rows_per_second()),
             ..AssemblerConfig::default()
         },
     );
-    let options = tui_options(Mode::Review, stream.describe(), None, &args.tui)?;
+    let options = tui_options(Mode::Review, &stream, None, &args.tui)?;
     let feed = radd_tui::judge_source(stream, stop.clone(), judge);
     radd_tui::run(options, &feed, stop)?;
     Ok(Outcome::Fine)
@@ -81,7 +81,7 @@ fn judge_for(args: &TuiArgs, demo_model: Option<Arc<Model>>) -> anyhow::Result<J
 
 fn tui_options(
     mode: Mode,
-    source: String,
+    stream: &RowStream,
     link: Option<LinkHandle>,
     args: &TuiArgs,
 ) -> anyhow::Result<Options> {
@@ -93,11 +93,15 @@ fn tui_options(
     if args.history == 0 {
         anyhow::bail!("--history must keep at least one row");
     }
-    let window = WindowConfig::new(args.window, args.threshold, window::DEFAULT_HYSTERESIS)?;
+    let window = WindowConfig::new(
+        WindowLength::rows_or_default(args.window, stream.rows_per_second()),
+        args.threshold,
+        window::hysteresis_at(args.threshold, window::DEFAULT_HYSTERESIS),
+    )?;
     let theme = theme::configured(args.theme.as_deref())?;
     Ok(Options {
         mode,
-        source,
+        source: stream.describe(),
         window,
         theme,
         no_color: theme::no_color_requested(),

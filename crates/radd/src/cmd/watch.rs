@@ -5,11 +5,10 @@ use std::io;
 use std::time::Duration;
 
 use radd_core::StopToken;
-use radd_core::judge::engine::Engine;
 use radd_core::judge::window::{AlertState, SeverityFilter};
 
 use super::outcome::{Outcome, judged};
-use super::stream::{Judgement, Say, judge_stream, open_stream, summary};
+use super::stream::{Judgement, Say, judge_stream, open_judged, summary};
 use crate::cli::WatchArgs;
 use crate::cli::config::apply_watch_config;
 use crate::notify::alerts_log::AlertsLog;
@@ -28,8 +27,6 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
         t.is_finite() && t > 0.0 && t <= 86_400.0,
         "--on-alert-timeout must be above 0 and at most 86400 seconds, not {t}"
     );
-    let cfg = args.judge.engine_config(args.src.rate)?;
-    let mut engine = Engine::new(&cfg)?;
     // Opened before the link: a bad path is refused before anything is awaited.
     let alerts_log = args
         .alerts_log
@@ -38,7 +35,7 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
         .transpose()?;
     // A daemon: a vehicle that reboots, a router that restarts, a radio that fades are
     // waited for, for as long as it takes (unless --reconnect-for says otherwise).
-    let mut stream = open_stream(&args.src, stop, None)?;
+    let (mut engine, mut stream) = open_judged(&args.src, &args.judge, stop, None)?;
     let mut notifiers = Notifiers::default();
     if args.notify.contains(&Notify::Statustext) {
         let link = stream.link().ok_or_else(|| {

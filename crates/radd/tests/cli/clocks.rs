@@ -18,7 +18,9 @@ const CRASH_BIN: &str = "fixtures/sitl/dataflash/motor_failure_crash_01.BIN";
 
 /// Rows as `rows --format jsonl` gives them, by time, without the receiver's clock.
 fn rows_by_t(path: &str) -> (BTreeMap<String, Value>, String) {
-    let (lines, stderr) = radd_json(&["rows", path, "--format", "jsonl"], 0);
+    // One-second rows: these tests are about the clocks, counted in whole rows (a record
+    // dropped is one row's difference).
+    let (lines, stderr) = radd_json(&["rows", path, "--format", "jsonl", "--rate", "1"], 0);
     let rows = rows(&lines)
         .into_iter()
         .map(|r| {

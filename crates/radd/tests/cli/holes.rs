@@ -139,6 +139,11 @@ fn what_a_hook_starts_in_the_background_does_not_outlive_the_watch() {
 
 #[test]
 fn follow_starts_again_when_the_file_is_rewritten_and_the_summary_counts_what_was_printed() {
+    let (first_alone, _) = radd_json(&["rows", NORMAL, "--format", "jsonl"], 0);
+    let (alone, _) = radd_json(
+        &["rows", "fixtures/sitl/normal_05.tlog", "--format", "jsonl"],
+        0,
+    );
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("live.tlog");
     std::fs::copy(common::at(NORMAL), &file).unwrap();
@@ -148,14 +153,17 @@ fn follow_starts_again_when_the_file_is_rewritten_and_the_summary_counts_what_wa
             .args(["rows", path_str(&file), "--follow", "--format", "jsonl"])
             .stderr(std::fs::File::create(&err).unwrap()),
     );
+    // All but the row still open at the end of the file.
+    let first_rows = rows(&first_alone).len() - 1;
     wait_until(Duration::from_secs(20), "the first flight's rows", || {
-        radd.lines().len() >= 159
+        radd.lines().len() >= first_rows
     });
     // Rewritten in place with a longer flight: truncated, then written.
     let other = std::fs::read(common::at("fixtures/sitl/normal_05.tlog")).unwrap();
     std::fs::write(&file, &other).unwrap();
+    let second_rows = rows(&alone).len() - 1;
     wait_until(Duration::from_secs(20), "the second flight's rows", || {
-        radd.json().iter().filter(|r| r["boot"] == 1).count() >= 173
+        radd.json().iter().filter(|r| r["boot"] == 1).count() >= second_rows
     });
     radd.signal("INT");
     let status = radd.wait(Duration::from_secs(10));
@@ -167,15 +175,12 @@ fn follow_starts_again_when_the_file_is_rewritten_and_the_summary_counts_what_wa
     );
     let printed = radd.json();
     // The second flight read from its start, as a flight of its own.
-    let (alone, _) = radd_json(
-        &["rows", "fixtures/sitl/normal_05.tlog", "--format", "jsonl"],
-        0,
-    );
     let second: Vec<_> = printed.iter().filter(|r| r["boot"] == 1).collect();
     // Every row of it, the one open when radd was stopped too, each as read alone.
     assert_eq!(second.len(), rows(&alone).len());
     for (a, b) in second.iter().zip(&alone) {
-        assert_eq!(a["boot_t"], b["t"]);
+        let (at, t) = (a["boot_t"].as_f64().unwrap(), b["t"].as_f64().unwrap());
+        assert!((at - t).abs() < 1e-6, "{at} against {t}");
         assert_eq!(a["values"], b["values"], "at {}", b["t"]);
     }
     // The summary counts exactly the rows printed.

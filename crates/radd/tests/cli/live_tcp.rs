@@ -63,7 +63,8 @@ impl Drop for Server {
 fn start_rows(source: &str, extra: &[&str], stderr: &Path) -> Running {
     Running::spawn(
         crate::radd()
-            .args(["rows", source, "--format", "jsonl"])
+            // One-second rows: the test is about the link, counted in whole rows.
+            .args(["rows", source, "--format", "jsonl", "--rate", "1"])
             .args(extra)
             .stderr(std::fs::File::create(stderr).unwrap()),
     )
@@ -80,7 +81,7 @@ fn last_t(radd: &Running) -> f64 {
 /// The rows of the file as `radd rows FILE` prints them, without the receive time.
 fn file_rows() -> Vec<Value> {
     let out = crate::radd()
-        .args(["rows", FLIGHT, "--format", "jsonl"])
+        .args(["rows", FLIGHT, "--format", "jsonl", "--rate", "1"])
         .current_dir(root())
         .output()
         .unwrap();

@@ -48,7 +48,8 @@ pub(crate) fn serve(
 
 /// The file's judged rows by time (`check --format jsonl`).
 fn file_rows(flight: &str) -> BTreeMap<i64, Value> {
-    let (lines, _) = radd_json(&["check", flight, "--format", "jsonl"], 0);
+    // One-second rows, keyed by their second: these tests are about the link.
+    let (lines, _) = radd_json(&["check", flight, "--format", "jsonl", "--rate", "1"], 0);
     rows(&lines)
         .into_iter()
         .map(|r| (r["t"].as_f64().unwrap() as i64, r.clone()))
@@ -73,6 +74,8 @@ fn a_link_that_drops_mid_row_comes_back_after_20_s_with_no_row_mixed_and_no_fals
                 &format!("tcp:127.0.0.1:{port}"),
                 "--format",
                 "jsonl",
+                "--rate",
+                "1",
             ])
             .args(["--reconnect-for", "forever"])
             .stderr(std::fs::File::create(&err).unwrap()),
@@ -194,6 +197,8 @@ fn a_vehicle_that_reboots_while_the_link_is_down_starts_a_new_boot_on_its_own_cl
                 &format!("tcp:127.0.0.1:{port}"),
                 "--format",
                 "jsonl",
+                "--rate",
+                "1",
             ])
             .args(["--reconnect-for", "forever"])
             .stderr(std::fs::File::create(&err).unwrap()),
@@ -237,7 +242,14 @@ fn a_vehicle_that_reboots_while_the_link_is_down_starts_a_new_boot_on_its_own_cl
     );
     // Shown on the new boot's clock, from its first whole row.
     let (lines, _) = radd_json(
-        &["rows", "fixtures/sitl/normal_05.tlog", "--format", "jsonl"],
+        &[
+            "rows",
+            "fixtures/sitl/normal_05.tlog",
+            "--format",
+            "jsonl",
+            "--rate",
+            "1",
+        ],
         0,
     );
     let file_first = lines[0]["t"].as_f64().unwrap();

@@ -434,19 +434,25 @@ fn a_looped_bin_starts_again_as_a_rebooted_vehicle() {
         .unwrap();
     let out = BufReader::new(rows.stdout.take().unwrap());
     let (file, _) = rows_of(BIN);
+    // The first minute of the log holds its takeoff.
+    let t0 = file[0]["t"].as_f64().unwrap();
+    let minute = file
+        .iter()
+        .take_while(|r| r["t"].as_f64().unwrap() < t0 + 60.0)
+        .count();
     let mut seen = Vec::new();
     for line in out.lines() {
         let row: Value = serde_json::from_str(&line.unwrap()).unwrap();
         seen.push(row);
         // Through the second pass's takeoff.
-        if seen.len() == file.len() + 60 {
+        if seen.len() == file.len() + minute {
             break;
         }
     }
     let _ = rows.kill();
     let _ = rows.wait();
     drop(replay);
-    assert_eq!(seen.len(), file.len() + 60);
+    assert_eq!(seen.len(), file.len() + minute);
     let second = &seen[file.len()..];
     // The clock went back: the client keeps time increasing and marks the row.
     assert_eq!(second[0]["gap_before"], true);
@@ -456,7 +462,7 @@ fn a_looped_bin_starts_again_as_a_rebooted_vehicle() {
             .map(|r| r["phase"].as_str().unwrap().to_string())
             .collect()
     };
-    assert_eq!(phases(second), phases(&file[..60]));
+    assert_eq!(phases(second), phases(&file[..minute]));
     assert!(phases(second).contains(&"TAKEOFF".to_string()));
 }
 

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use radd_core::judge::engine::{EngineConfig, judge_file};
 use radd_core::judge::matrix::Judged;
 use radd_core::judge::signals::{self, Group, PlotId, Why};
+use radd_core::telemetry::DEFAULT_RATE_HZ;
 use scraper::{ElementRef, Html, Selector};
 
 use crate::{common, radd};
@@ -131,7 +132,7 @@ fn a_report_of_each_fault_flight_has_a_section_per_alert_plotting_its_signals() 
             alerts > 0,
             "{name}: exit 1 when an alert was raised"
         );
-        let rows = judge_file(&log, &EngineConfig::default(), 1.0, |_| {}).unwrap();
+        let rows = judge_file(&log, &EngineConfig::default(), DEFAULT_RATE_HZ, |_| {}).unwrap();
         for s in &sections {
             let from: f64 = attr(s, "data-onset").parse().unwrap();
             let to: f64 = attr(s, "data-end").parse().unwrap();

@@ -166,20 +166,24 @@ fn a_prompt_ack_is_quiet_a_slow_one_is_flagged_a_missing_one_alerts() {
     assert!(violations(&lines, "domain.command-long-ack").is_empty());
     assert_eq!(code, 0, "a normal flight with a prompt ack raises no alert");
 
-    // After 3 s: the row that holds the ack breaks the rule by 1 s, and the rows while it
-    // was waiting past 2 s say so too; one late answer is not an alert.
-    let (code, lines) = variant("slow.tlog", Some(3_000_000));
+    // After 2.6 s: the row that holds the ack breaks the rule by 0.6 s, and the rows while
+    // it was waiting past 2 s say so too; one late answer, fewer rows than the window's
+    // share, is not an alert. (A wait past the 2-s bound that outlasts the window's share
+    // is: the "never acknowledged" case below.)
+    let (code, lines) = variant("slow.tlog", Some(2_600_000));
     let times = answered(&lines, "COMMAND_LONG:MAV_CMD_DO_CHANGE_SPEED");
     assert_eq!(times.len(), 1);
-    assert!((times[0].1 - 3.0).abs() < 1e-3, "{times:?}");
+    assert!((times[0].1 - 2.6).abs() < 1e-3, "{times:?}");
     let broken = violations(&lines, "domain.command-long-ack");
     assert!(!broken.is_empty());
     assert!(
-        broken.iter().any(|&(_, v)| (v - 3.0).abs() < 1e-3),
+        broken.iter().any(|&(_, v)| (v - 2.6).abs() < 1e-3),
         "{broken:?}"
     );
-    assert!(broken.iter().all(|&(_, v)| v > 2.0 && v <= 3.0 + 1e-9));
-    assert!(broken.len() <= 2, "{broken:?}");
+    assert!(broken.iter().all(|&(_, v)| v > 2.0 && v <= 2.6 + 1e-9));
+    // Only the wait past its bound (from 2 s to the answer at 2.6 s) breaks it.
+    let span = broken[broken.len() - 1].0 - broken[0].0;
+    assert!(span <= 0.6 + 1e-6, "{broken:?}");
     assert_eq!(code, 0);
 
     // Never acknowledged: every row from 2 s on says how long it has waited, and the

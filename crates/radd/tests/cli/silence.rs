@@ -94,8 +94,16 @@ fn one_silent_message_type_is_an_alert_of_its_own() {
     assert_eq!(a.len(), 2, "{a:?}");
     assert_eq!(reasons(a[0]), ["silence.ATTITUDE"]);
     assert_eq!(reasons(a[1]), ["silence.ATTITUDE"]);
-    // The rest of the vehicle talks on: rows go on through the silence.
-    assert_eq!(rows(&lines).len(), 160);
+    // The rest of the vehicle talks on: rows go on through the silence, one every 0.2 s.
+    let times: Vec<f64> = rows(&lines)
+        .iter()
+        .map(|r| r["t"].as_f64().unwrap())
+        .collect();
+    assert!(times.len() > 700, "{} rows", times.len());
+    assert!(
+        times.windows(2).all(|w| (w[1] - w[0] - 0.2).abs() < 1e-6),
+        "a hole in the rows"
+    );
 }
 
 #[test]

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use radd_core::StopToken;
 use radd_core::judge::engine::{EngineConfig, Judge};
-use radd_core::judge::window::default_window;
+use radd_core::judge::window::{WindowConfig, default_rows_at, default_window};
 use radd_core::source::OpenOptions;
 use radd_core::stream::RowStream;
 use radd_core::telemetry::AssemblerConfig;
@@ -28,17 +28,25 @@ fn viewed(flight: &Path, model: Option<&Path>) -> App {
         window: default_window(),
     })
     .unwrap();
+    // As `radd view` reads it: at the judge's rate, the window counted in its rows.
     let stream = RowStream::open(
         path_str(flight),
         &OpenOptions::default(),
-        AssemblerConfig::default(),
+        AssemblerConfig {
+            rate_hz: judge.rows_per_second(),
+            ..AssemblerConfig::default()
+        },
     )
     .unwrap();
+    let window = WindowConfig {
+        length: default_rows_at(stream.rows_per_second()),
+        ..default_window()
+    };
     let feed = radd_tui::judge_source(stream, StopToken::new(), judge);
     let mut app = App::new(Options {
         mode: Mode::Review,
         source: path_str(flight).into(),
-        window: default_window(),
+        window,
         theme: Theme::builtin("dark").unwrap(),
         no_color: true,
         history: usize::MAX,

@@ -146,7 +146,7 @@ fn view_a_fault_flight_keys_and_clean_exit() {
         return;
     }
     let fixture = common::fixtures().join("sitl/motor_failure_crash_01.tlog");
-    let rows = common::rows_of(&fixture);
+    let rows = common::rows_at(&fixture, radd_core::telemetry::DEFAULT_RATE_HZ);
     let last = fmt_t(rows.last().expect("rows").t);
     let s = Session::start("view", &shell(&format!("view {}", fixture.display())));
     let screen = s.wait_for("the log to load", |s| s.contains("end of log"));
@@ -200,7 +200,7 @@ fn view_a_fault_flight_keys_and_clean_exit() {
     );
     let knob = |scr: &str| {
         scr.lines()
-            .find(|l| l.contains("window 5 rows"))
+            .find(|l| l.contains("window 10 rows"))
             .and_then(|l| l.chars().position(|c| c == '●'))
     };
     let k0 = knob(&before).expect("slider knob");
@@ -829,7 +829,7 @@ fn after_freezing_g_goes_to_the_newest_row_and_follows() {
         assert_eq!(selected_line(&scr), held, "the frozen view holds");
         // A followed log's last row waits for more data, so the newest row is the one
         // before it.
-        let rows = common::rows_of(&fixture);
+        let rows = common::rows_at(&fixture, radd_core::telemetry::DEFAULT_RATE_HZ);
         let n = rows.len() - 1;
         let newest = fmt_t(rows[n - 1].t);
         s.wait_for("every row read", |s| {
