@@ -260,3 +260,29 @@ fn a_large_rules_file_loads() {
     );
     assert!(String::from_utf8_lossy(&lint.stderr).contains("2000 rules, ok"));
 }
+
+#[test]
+fn eval_refuses_a_manifest_that_mixes_csv_rows_with_logs() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("flight.csv");
+    std::fs::write(&csv, "t,roll,pitch\n0,0.1,0.0\n1,0.1,0.0\n").unwrap();
+    let tlog = common::at("fixtures/sitl/normal_01.tlog");
+    let manifest = dir.path().join("m.toml");
+    std::fs::write(
+        &manifest,
+        format!(
+            "version = 1\n[[flight]]\nfile = \"{}\"\nkind = \"normal\"\n[[flight]]\nfile = \"flight.csv\"\nkind = \"normal\"\n",
+            tlog.display()
+        ),
+    )
+    .unwrap();
+    let out = crate::radd()
+        .args(["eval", path_str(&manifest)])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("m.toml"), "{stderr}");
+    assert!(stderr.contains("flight.csv"), "{stderr}");
+    assert!(stderr.contains("mixes CSV files"), "{stderr}");
+}

@@ -381,3 +381,51 @@ fn watch_takes_the_profile_from_its_config_and_refuses_it_beside_a_model() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("a model and a profile"), "{err}");
 }
+
+/// The steps between the rows `radd check` judged (alerts or not).
+fn row_steps(args: &[&str]) -> Vec<f64> {
+    let out = crate::radd().args(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{stderr}");
+    let t: Vec<f64> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| r["type"] == "row")
+        .map(|r| r["t"].as_f64().unwrap())
+        .collect();
+    assert!(t.len() > 10, "{stderr}");
+    t.windows(2)
+        .map(|w| ((w[1] - w[0]) * 100.0).round() / 100.0)
+        .collect()
+}
+
+#[test]
+fn a_profile_judges_at_the_rate_it_was_learnt_at_unless_told() {
+    let normal = sitl("normal_05.tlog");
+    let check = ["check", normal.as_str(), "--format", "jsonl"];
+    // The defaults: five rows a second.
+    assert!(row_steps(&check).iter().all(|s| *s == 0.2));
+    // A profile learnt at two rows a second is judged at two.
+    let profile = scratch().join("two-a-second.json");
+    let out = crate::radd()
+        .args(["learn", &sitl("normal_01.tlog"), "--rate", "2", "-o"])
+        .arg(&profile)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let with = [&check[..], &["--profile", path_str(&profile)]].concat();
+    assert!(row_steps(&with).iter().all(|s| *s == 0.5));
+    // --rate wins.
+    let told = [&with[..], &["--rate", "4"]].concat();
+    assert!(row_steps(&told).iter().all(|s| *s == 0.25));
+    // A profile written before the rate was kept was learnt at one row a second.
+    let text = std::fs::read_to_string(&profile).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let provenance = value["model"]["provenance"].as_object_mut().unwrap();
+    assert!(provenance.remove("rows_per_second").is_some());
+    let old = scratch().join("before-rates.json");
+    std::fs::write(&old, value.to_string()).unwrap();
+    let with_old = [&check[..], &["--profile", path_str(&old)]].concat();
+    assert!(row_steps(&with_old).iter().all(|s| *s == 1.0));
+}
