@@ -251,7 +251,7 @@ fn a_row_missing_a_feature_is_not_scored_and_says_which() {
 }
 
 #[test]
-fn on_rows_shorter_than_its_own_a_model_needs_the_most_of_one_of_its_rows_to_flag() {
+fn on_rows_shorter_than_its_own_a_model_judges_the_second_that_ends_with_each() {
     use radd_core::judge::ensemble::Scorer;
     let model = Model::builtin();
     let normal = &fixtures().normal[4];
@@ -280,7 +280,8 @@ fn on_rows_shorter_than_its_own_a_model_needs_the_most_of_one_of_its_rows_to_fla
     };
     // Rows of its own length (1 s): each row is judged on its own.
     assert_eq!(flags(1.0), [false, false, false, false, true, true, true]);
-    // 0.2-s rows: one odd row among a second of ordinary ones is not enough; three of
-    // the last five are.
-    assert_eq!(flags(0.2), [false, false, false, false, false, false, true]);
+    // 0.2-s rows, each judged as the second that ends with it: one odd row among a
+    // second of ordinary ones averages away; with two, motor 1 runs 400 µs above motor 2
+    // over that second.
+    assert_eq!(flags(0.2), [false, false, false, false, false, true, true]);
 }

@@ -33,6 +33,7 @@ use super::scaler::Scaler;
 use super::vote::{Verdict, Vote, VoteConfig};
 use crate::stream::Flight;
 use crate::telemetry::row::{Phase, Row};
+use crate::telemetry::{Combine, FIELDS, Field};
 
 /// The model built into radd, trained on the normal flights of fixtures/manifest.toml
 /// that are not held out (the command is in the file's provenance; a test re-trains it
@@ -852,6 +853,41 @@ fn upgrade_v1(value: &mut Value) {
     }
 }
 
+/// The values of the rows of `span` combined into `out` as one row's, field by field as
+/// the assembler combines samples (means, angles on the circle, the last reading). A
+/// value the newest row lacks, or holds as no number, stays so: a row is not scored on
+/// older readings alone, and says why.
+fn combine_span(span: &VecDeque<(f64, Box<[f64; Field::COUNT]>)>, out: &mut [f64; Field::COUNT]) {
+    for (i, info) in FIELDS.iter().enumerate() {
+        if !out[i].is_finite() {
+            continue;
+        }
+        let mut values = span.iter().map(|(_, v)| v[i]).filter(|v| v.is_finite());
+        out[i] = match info.combine {
+            Combine::Last => values.next_back().unwrap_or(f64::NAN),
+            Combine::Max => values.fold(f64::NAN, f64::max),
+            Combine::Mean => {
+                let (sum, n) = values.fold((0.0, 0u32), |(s, n), v| (s + v, n + 1));
+                if n == 0 { f64::NAN } else { sum / f64::from(n) }
+            }
+            Combine::AngleRad | Combine::AngleDeg => {
+                let deg = info.combine == Combine::AngleDeg;
+                let (c, s, n) = values.fold((0.0, 0.0, 0u32), |(c, s, n), v| {
+                    let r = if deg { v.to_radians() } else { v };
+                    (c + r.cos(), s + r.sin(), n + 1)
+                });
+                if n == 0 {
+                    f64::NAN
+                } else if deg {
+                    s.atan2(c).to_degrees().rem_euclid(360.0)
+                } else {
+                    s.atan2(c)
+                }
+            }
+        };
+    }
+}
+
 /// A flight as the provenance names it: its file name, not where it was read from.
 fn file_name(path: &str) -> String {
     Path::new(path)
@@ -861,17 +897,25 @@ fn file_name(path: &str) -> String {
 
 /// Judges the rows of one stream against a model (borrowed, or shared with an
 /// [`Arc`]); keeps what features need from the previous row.
+///
+/// On rows shorter than the model's own (0.2-s rows, a model trained on one-second
+/// rows) each row is judged as the row of the model's length that ends with it: the
+/// rows of that span are combined as the assembler combines samples, and the features
+/// that compare with the previous row compare with the one a model row earlier. The
+/// model then sees what it was trained on, refreshed every row.
 #[derive(Clone)]
 pub struct Scorer<M: Deref<Target = Model>> {
     model: M,
-    state: FeatureState,
+    /// One per row of a model row (one at the model's own rate): each sees the spans
+    /// one model row apart.
+    states: Vec<FeatureState>,
+    rows_scored: usize,
+    /// The values of the rows of the last model row, with their times.
+    span: VecDeque<(f64, Box<[f64; Field::COUNT]>)>,
     raw: Vec<f64>,
     z: Vec<f64>,
     knn: Vec<(usize, f64)>,
     neighbours: Scratch,
-    /// Times and raw verdicts of the rows scored within the last of the model's own rows
-    /// (one second for a model trained at 1 row/s).
-    recent: VecDeque<(f64, bool)>,
 }
 
 impl<M: Deref<Target = Model>> Scorer<M> {
@@ -880,12 +924,13 @@ impl<M: Deref<Target = Model>> Scorer<M> {
         let knn = Vec::with_capacity(model.k_query().min(model.reference.len()));
         Scorer {
             model,
-            state: FeatureState::new(),
+            states: vec![FeatureState::new()],
+            rows_scored: 0,
+            span: VecDeque::new(),
             raw: vec![0.0; n],
             z: vec![0.0; n],
             knn,
             neighbours: Scratch::default(),
-            recent: VecDeque::new(),
         }
     }
 
@@ -894,40 +939,44 @@ impl<M: Deref<Target = Model>> Scorer<M> {
     }
 
     pub fn score(&mut self, row: &Row) -> Verdict {
+        let own = 1.0 / self.model.rows_per_second();
+        let step = self.span.back().map(|(t0, _)| row.t - t0);
+        while self
+            .span
+            .front()
+            .is_some_and(|(t0, _)| !(row.t - t0 < own - 1e-9 && *t0 <= row.t))
+        {
+            self.span.pop_front();
+        }
+        self.span.push_back((row.t, row.values.clone()));
+        // As many feature states as rows in a model row, so that each compares spans one
+        // model row apart.
+        let per_own = step
+            .filter(|s| *s > 0.0)
+            .map_or(1, |s| ((own / s).round() as usize).clamp(1, 1000));
+        if per_own != self.states.len() {
+            self.states = vec![FeatureState::new(); per_own];
+            self.rows_scored = 0;
+        }
+        let state = &mut self.states[self.rows_scored % per_own];
+        self.rows_scored += 1;
         let m = &*self.model;
-        let extracted = self
-            .state
-            .extract_except(&m.features, row, &mut self.raw, |j| m.scaler.is_ignored(j));
+        let extracted = if self.span.len() > 1 {
+            let mut spanned = row.clone();
+            combine_span(&self.span, &mut spanned.values);
+            state.extract_except(&m.features, &spanned, &mut self.raw, |j| {
+                m.scaler.is_ignored(j)
+            })
+        } else {
+            state.extract_except(&m.features, row, &mut self.raw, |j| m.scaler.is_ignored(j))
+        };
         if !m.phases.contains(&row.phase) {
             return Verdict::not_scored(format!("{} rows are not judged by this model", row.phase));
         }
         if let Err(why) = extracted {
-            self.recent.clear();
             return Verdict::not_scored(why.to_string());
         }
-        let mut verdict = self.judge();
-        if verdict.not_scored.is_none() {
-            verdict.anomalous = self.over_own_row(row.t, verdict.anomalous);
-        }
-        verdict
-    }
-
-    /// The verdict on rows shorter than the model's own: the majority of the raw verdicts
-    /// over the last of its rows. A model trained on one-second rows flags a few per
-    /// cent of their noise; on 0.2-s rows each one averages less away, and adjacent rows
-    /// flag together, so single raw flags are the noise the model was never shown.
-    fn over_own_row(&mut self, t: f64, anomalous: bool) -> bool {
-        let own = 1.0 / self.model.rows_per_second();
-        while self
-            .recent
-            .front()
-            .is_some_and(|&(t0, _)| !(t - t0 < own - 1e-9 && t0 <= t))
-        {
-            self.recent.pop_front();
-        }
-        self.recent.push_back((t, anomalous));
-        let flagged = self.recent.iter().filter(|(_, a)| *a).count();
-        flagged * 2 > self.recent.len()
+        self.judge()
     }
 
     /// Judges one row of already computed features (in the model's feature order), with
