@@ -16,6 +16,7 @@ use crate::stop::StopToken;
 use crate::stream::{Note, RowStream, for_each_row};
 use crate::telemetry::assemble::{AssemblerConfig, DEFAULT_RATE_HZ};
 use crate::telemetry::row::{Phase, Row};
+use crate::telemetry::span::{JUDGED_SPAN_S, Span};
 use crate::telemetry::watchdog::Silence;
 use crate::vehicle::{Vehicle, VehicleKind};
 
@@ -95,6 +96,9 @@ pub struct Judge {
     scorer: Option<Scorer<Arc<Model>>>,
     profile: Option<ProfileJudge>,
     vehicle: Option<Vehicle>,
+    /// The rows of the last [`JUDGED_SPAN_S`]: rules judge their combination, the second
+    /// that ends with the row, as the one-second rows their bounds were chosen on.
+    span: Span,
 }
 
 impl Judge {
@@ -124,6 +128,7 @@ impl Judge {
             scorer: model.map(Scorer::new),
             profile: None,
             vehicle: None,
+            span: Span::new(JUDGED_SPAN_S),
         }
     }
 
@@ -153,6 +158,7 @@ impl Judge {
                 set_aside: false,
             }),
             vehicle: None,
+            span: Span::new(JUDGED_SPAN_S),
         })
     }
 
@@ -230,6 +236,11 @@ impl Judge {
     }
 
     pub fn judge(&mut self, row: Row) -> Judged {
+        self.span.push(&row);
+        // The ensemble takes the row itself: its scorer spans rows by the model's own
+        // row length.
+        let spanned = (self.span.len() > 1).then(|| self.span.combined(&row));
+        let judged = spanned.as_ref().unwrap_or(&row);
         let not_scored = |reason: String| Verdict {
             votes: Vec::new(),
             anomalous: false,
@@ -237,12 +248,12 @@ impl Judge {
             top_feature: None,
         };
         let (check, verdict) = match &mut self.profile {
-            Some(p) if !p.set_aside => (p.rules.check(&row), p.scorer.score(&row)),
+            Some(p) if !p.set_aside => (p.rules.check(judged), p.scorer.score(&row)),
             Some(_) => (
                 self.vehicle_rules
                     .as_ref()
                     .unwrap_or(&self.rules)
-                    .check(&row),
+                    .check(judged),
                 not_scored(PROFILE_SET_ASIDE.to_string()),
             ),
             None => {
@@ -250,7 +261,7 @@ impl Judge {
                     .vehicle_rules
                     .as_ref()
                     .unwrap_or(&self.rules)
-                    .check(&row);
+                    .check(judged);
                 let why_not = self.model_not_applicable();
                 let verdict = match (&mut self.scorer, why_not) {
                     (None, _) => not_scored(NO_ENSEMBLE.to_string()),

@@ -4,8 +4,6 @@
 //! and to their range, volts per cell, and clipping as a rate. The bundled rules judge
 //! these; absolute values (PWM, pack voltage, current) are learnt per vehicle.
 
-use std::collections::VecDeque;
-
 use super::field::Field;
 use super::row::{HOLD_S, Row};
 
@@ -42,24 +40,12 @@ pub struct Deriver {
     /// The last clip rate, with the row time it was taken at: rows between two readings
     /// of the counters carry it, as the assembler carries raw fields.
     last_clip_rate: Option<(f64, f64)>,
-    /// The servo outputs of the armed rows of the last [`JUDGED_SPAN_S`].
-    outputs: SpanMean<8>,
-    /// Roll and pitch errors of the rows of the last [`JUDGED_SPAN_S`].
-    attitude_errors: SpanMean<2>,
     pack: PackFit,
     last_t: Option<f64>,
     /// The pack's cells, taken from the vehicle at this boot's first armed row: before
     /// it, and after a reboot (perhaps on another pack), nothing is per cell.
     cells: Option<u8>,
 }
-
-/// Seconds over which motor outputs and attitude errors are averaged: the defaults'
-/// bounds on them were chosen on one-second rows, and rows shorter than that are judged
-/// on the same one-second means, refreshed every row. A real motor touches its ceiling,
-/// and a hand-flown quad lags its target by 20°, for a fraction of a second in a hard
-/// manoeuvre; ArduCopter's own thrust-loss check waits for a second of saturation
-/// (`THRUST_LOSS_CHECK_TRIGGER_SEC`). At 1 row/s this is the row itself.
-const JUDGED_SPAN_S: f64 = 1.0;
 
 /// Seconds of flight the pack's voltage-against-current fit remembers: long enough to
 /// average over manoeuvres, short enough to follow the pack discharging.
@@ -134,8 +120,6 @@ impl Deriver {
     pub fn reset(&mut self) {
         self.last_clips = None;
         self.last_clip_rate = None;
-        self.outputs.clear();
-        self.attitude_errors.clear();
         self.last_t = None;
     }
 
@@ -156,25 +140,11 @@ impl Deriver {
     /// that drive motors, `cells` the pack's cells in series as the vehicle's identity
     /// knows them.
     pub fn derive(&mut self, row: &mut Row, motor_servos: Option<&[usize]>, cells: Option<u8>) {
-        let error = |a: Field, t: Field| match (row.get(a), row.get(t)) {
-            (Some(a), Some(t)) => a - t,
-            _ => f64::NAN,
-        };
-        let errors = [
-            error(Field::Roll, Field::NavRoll),
-            error(Field::Pitch, Field::NavPitch),
-        ];
-        self.attitude_errors.push(row.t, errors);
-        for (i, f) in [Field::RollError, Field::PitchError]
-            .into_iter()
-            .enumerate()
-        {
-            // This row's own error must be there; the mean is over the last second.
-            if errors[i].is_finite() {
-                if let Some(mean) = self.attitude_errors.mean(i) {
-                    set(row, f, mean);
-                }
-            }
+        if let (Some(a), Some(t)) = (row.get(Field::Roll), row.get(Field::NavRoll)) {
+            set(row, Field::RollError, a - t);
+        }
+        if let (Some(a), Some(t)) = (row.get(Field::Pitch), row.get(Field::NavPitch)) {
+            set(row, Field::PitchError, a - t);
         }
         if let Some((accel, gyro)) = imu_disagreement(row) {
             set(row, Field::AccelDisagreement, accel);
@@ -185,12 +155,10 @@ impl Deriver {
         }
         // Disarmed motors sit at their minimum; the spread means nothing then.
         if let (Some(true), Some(servos)) = (row.armed, motor_servos) {
-            if let Some((min, max)) = self.motor_range(row, servos) {
+            if let Some((min, max)) = motor_range(row, servos) {
                 set(row, Field::MotorMax, max);
                 set(row, Field::MotorSpread, max - min);
             }
-        } else {
-            self.outputs.clear();
         }
         if row.armed == Some(true) && self.cells.is_none() {
             self.cells = cells.filter(|c| *c > 0);
@@ -265,75 +233,17 @@ fn gps_offset(row: &Row) -> Option<f64> {
 
 /// Lowest and highest output of the motors, as a share of their range; `None` unless at
 /// least two motors report, every one of them driven (an output at 0 is not).
-impl Deriver {
-    /// The lowest and highest motor output (% of the PWM range) over the last
-    /// [`JUDGED_SPAN_S`]: each motor's mean over the rows of that span.
-    fn motor_range(&mut self, row: &Row, servos: &[usize]) -> Option<(f64, f64)> {
-        let mut now = [f64::NAN; 8];
-        for (slot, f) in now.iter_mut().zip(Field::SERVOS) {
-            // An output at 0 is a channel with nothing configured.
-            *slot = row.get(f).filter(|v| *v > 0.0).unwrap_or(f64::NAN);
-        }
-        self.outputs.push(row.t, now);
-        if servos.len() < 2 {
-            return None;
-        }
-        let mut range = (f64::MAX, f64::MIN);
-        for &i in servos {
-            // This row's output must be there: a motor the row does not report is not
-            // judged on older readings alone.
-            if !now.get(i)?.is_finite() {
-                return None;
-            }
-            let us = self.outputs.mean(i)?;
-            let share = (us - PWM_MIN_US) / PWM_RANGE_US * 100.0;
-            range = (range.0.min(share), range.1.max(share));
-        }
-        Some(range)
+fn motor_range(row: &Row, servos: &[usize]) -> Option<(f64, f64)> {
+    if servos.len() < 2 {
+        return None;
     }
-}
-
-/// The mean of each of `N` values over the rows of the last [`JUDGED_SPAN_S`].
-#[derive(Debug)]
-struct SpanMean<const N: usize> {
-    rows: VecDeque<(f64, [f64; N])>,
-}
-
-impl<const N: usize> Default for SpanMean<N> {
-    fn default() -> Self {
-        SpanMean {
-            rows: VecDeque::new(),
-        }
+    let mut range = (f64::MAX, f64::MIN);
+    for &i in servos {
+        let us = row.get(*Field::SERVOS.get(i)?).filter(|v| *v > 0.0)?;
+        let share = (us - PWM_MIN_US) / PWM_RANGE_US * 100.0;
+        range = (range.0.min(share), range.1.max(share));
     }
-}
-
-impl<const N: usize> SpanMean<N> {
-    fn clear(&mut self) {
-        self.rows.clear();
-    }
-
-    /// Takes in the row at `t` (NaN: not read), forgetting rows a span or more before it
-    /// and rows from after it (a clock that went back).
-    fn push(&mut self, t: f64, values: [f64; N]) {
-        while self
-            .rows
-            .front()
-            .is_some_and(|(t0, _)| !(t - t0 < JUDGED_SPAN_S - 1e-9 && *t0 <= t))
-        {
-            self.rows.pop_front();
-        }
-        self.rows.push_back((t, values));
-    }
-
-    /// The mean of value `i` over the rows that read it.
-    fn mean(&self, i: usize) -> Option<f64> {
-        let (sum, n) = self
-            .rows
-            .iter()
-            .filter_map(|(_, v)| v.get(i).copied().filter(|x| x.is_finite()))
-            .fold((0.0, 0u32), |(s, n), x| (s + x, n + 1));
-        (n > 0).then(|| sum / f64::from(n))
-    }
+    Some(range)
 }
 
 /// Distance on the ground between two WGS-84 points, metres (equirectangular: exact

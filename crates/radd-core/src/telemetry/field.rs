@@ -159,13 +159,13 @@ fields! {
     MissionReached = "mission_reached", "index", Last, "last mission item reached (MISSION_ITEM_REACHED)";
     Landed = "landed", "bool", Last, "1 on the ground, 0 flying (EXTENDED_SYS_STATE, HEARTBEAT system_status, DataFlash EV, else the height above where the vehicle armed); missing when unknown";
     MessageRate = "message_rate", "msg/s", Last, "vehicle messages received during the row";
-    RollError = "roll_error", "rad", Last, "roll minus the autopilot's desired roll (derived)";
-    PitchError = "pitch_error", "rad", Last, "pitch minus the autopilot's desired pitch (derived)";
+    RollError = "roll_error", "rad", Mean, "roll minus the autopilot's desired roll (derived)";
+    PitchError = "pitch_error", "rad", Mean, "pitch minus the autopilot's desired pitch (derived)";
     AccelDisagreement = "accel_disagreement", "m/s/s", Last, "largest distance between the acceleration vectors of two IMUs that report (derived)";
     GyroDisagreement = "gyro_disagreement", "rad/s", Last, "largest distance between the rotation-rate vectors of two IMUs that report (derived)";
     GpsOffset = "gps_offset", "m", Last, "distance from the raw GPS 1 position to the fused one, with a 3D fix (derived)";
-    MotorMax = "motor_max", "%", Last, "highest motor output, as a share of 1000-2000 us, while armed (derived; the motors from the frame or SERVOn_FUNCTION)";
-    MotorSpread = "motor_spread", "%", Last, "highest minus lowest motor output, as a share of 1000-2000 us, while armed (derived)";
+    MotorMax = "motor_max", "%", Mean, "highest motor output, as a share of 1000-2000 us, while armed (derived; the motors from the frame or SERVOn_FUNCTION)";
+    MotorSpread = "motor_spread", "%", Mean, "highest minus lowest motor output, as a share of 1000-2000 us, while armed (derived)";
     VoltsPerCell = "volts_per_cell", "V", Last, "battery voltage per cell, the cells counted from the resting voltage before arming (derived)";
     CellSag = "cell_sag", "V", Last, "volts per cell below what this flight's pack gave at the same current (derived: the pack fitted over the last minute of flight)";
     ClipRate = "clip_rate", "count/s", Last, "accelerometer clipping events per second, all IMUs (derived from the clip counters)";

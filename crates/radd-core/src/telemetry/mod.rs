@@ -6,6 +6,7 @@ pub mod derived;
 pub mod field;
 pub mod mapping;
 pub mod row;
+pub mod span;
 pub mod statustext;
 pub mod watchdog;
 

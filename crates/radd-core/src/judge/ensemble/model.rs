@@ -2,7 +2,6 @@
 //! file, and the per-stream [`Scorer`].
 
 use std::collections::BTreeMap;
-use std::collections::VecDeque;
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -33,7 +32,7 @@ use super::scaler::Scaler;
 use super::vote::{Verdict, Vote, VoteConfig};
 use crate::stream::Flight;
 use crate::telemetry::row::{Phase, Row};
-use crate::telemetry::{Combine, FIELDS, Field};
+use crate::telemetry::span::Span;
 
 /// The model built into radd, trained on the normal flights of fixtures/manifest.toml
 /// that are not held out (the command is in the file's provenance; a test re-trains it
@@ -853,41 +852,6 @@ fn upgrade_v1(value: &mut Value) {
     }
 }
 
-/// The values of the rows of `span` combined into `out` as one row's, field by field as
-/// the assembler combines samples (means, angles on the circle, the last reading). A
-/// value the newest row lacks, or holds as no number, stays so: a row is not scored on
-/// older readings alone, and says why.
-fn combine_span(span: &VecDeque<(f64, Box<[f64; Field::COUNT]>)>, out: &mut [f64; Field::COUNT]) {
-    for (i, info) in FIELDS.iter().enumerate() {
-        if !out[i].is_finite() {
-            continue;
-        }
-        let mut values = span.iter().map(|(_, v)| v[i]).filter(|v| v.is_finite());
-        out[i] = match info.combine {
-            Combine::Last => values.next_back().unwrap_or(f64::NAN),
-            Combine::Max => values.fold(f64::NAN, f64::max),
-            Combine::Mean => {
-                let (sum, n) = values.fold((0.0, 0u32), |(s, n), v| (s + v, n + 1));
-                if n == 0 { f64::NAN } else { sum / f64::from(n) }
-            }
-            Combine::AngleRad | Combine::AngleDeg => {
-                let deg = info.combine == Combine::AngleDeg;
-                let (c, s, n) = values.fold((0.0, 0.0, 0u32), |(c, s, n), v| {
-                    let r = if deg { v.to_radians() } else { v };
-                    (c + r.cos(), s + r.sin(), n + 1)
-                });
-                if n == 0 {
-                    f64::NAN
-                } else if deg {
-                    s.atan2(c).to_degrees().rem_euclid(360.0)
-                } else {
-                    s.atan2(c)
-                }
-            }
-        };
-    }
-}
-
 /// A flight as the provenance names it: its file name, not where it was read from.
 fn file_name(path: &str) -> String {
     Path::new(path)
@@ -910,8 +874,8 @@ pub struct Scorer<M: Deref<Target = Model>> {
     /// one model row apart.
     states: Vec<FeatureState>,
     rows_scored: usize,
-    /// The values of the rows of the last model row, with their times.
-    span: VecDeque<(f64, Box<[f64; Field::COUNT]>)>,
+    /// The rows of the last model row.
+    span: Span,
     raw: Vec<f64>,
     z: Vec<f64>,
     knn: Vec<(usize, f64)>,
@@ -921,12 +885,13 @@ pub struct Scorer<M: Deref<Target = Model>> {
 impl<M: Deref<Target = Model>> Scorer<M> {
     pub fn new(model: M) -> Scorer<M> {
         let n = model.features.len();
+        let span = Span::new(1.0 / model.rows_per_second());
         let knn = Vec::with_capacity(model.k_query().min(model.reference.len()));
         Scorer {
             model,
             states: vec![FeatureState::new()],
             rows_scored: 0,
-            span: VecDeque::new(),
+            span,
             raw: vec![0.0; n],
             z: vec![0.0; n],
             knn,
@@ -940,15 +905,8 @@ impl<M: Deref<Target = Model>> Scorer<M> {
 
     pub fn score(&mut self, row: &Row) -> Verdict {
         let own = 1.0 / self.model.rows_per_second();
-        let step = self.span.back().map(|(t0, _)| row.t - t0);
-        while self
-            .span
-            .front()
-            .is_some_and(|(t0, _)| !(row.t - t0 < own - 1e-9 && *t0 <= row.t))
-        {
-            self.span.pop_front();
-        }
-        self.span.push_back((row.t, row.values.clone()));
+        let step = self.span.last_t().map(|t0| row.t - t0);
+        self.span.push(row);
         // As many feature states as rows in a model row, so that each compares spans one
         // model row apart.
         let per_own = step
@@ -962,8 +920,7 @@ impl<M: Deref<Target = Model>> Scorer<M> {
         self.rows_scored += 1;
         let m = &*self.model;
         let extracted = if self.span.len() > 1 {
-            let mut spanned = row.clone();
-            combine_span(&self.span, &mut spanned.values);
+            let spanned = self.span.combined(row);
             state.extract_except(&m.features, &spanned, &mut self.raw, |j| {
                 m.scaler.is_ignored(j)
             })
