@@ -47,14 +47,24 @@ impl Span {
     /// clock that went back).
     pub fn push(&mut self, row: &Row) {
         let t = row.t;
+        let mut freed = None;
         while self
             .rows
             .front()
             .is_some_and(|(t0, _)| !(t - t0 < self.length_s - 1e-9 && *t0 <= t))
         {
-            self.rows.pop_front();
+            freed = self.rows.pop_front().map(|(_, values)| values);
         }
-        self.rows.push_back((t, row.values.clone()));
+        // Every row passes through here: the buffer of a row let go is reused rather
+        // than another allocated.
+        let values = match freed {
+            Some(mut values) => {
+                values.copy_from_slice(&row.values[..]);
+                values
+            }
+            None => row.values.clone(),
+        };
+        self.rows.push_back((t, values));
     }
 
     /// The newest row with its values combined over the span, field by field as the
