@@ -8,10 +8,11 @@ use std::path::PathBuf;
 
 use clap::error::ErrorKind;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use radd_core::judge::engine::EngineConfig;
+use radd_core::judge::engine::{EngineConfig, Judge};
 use radd_core::judge::rules::mine::MineConfig;
 use radd_core::judge::severity::Severity;
 use radd_core::judge::window::{self, WindowConfig, WindowError, WindowLength};
+use radd_core::telemetry::DEFAULT_RATE_HZ;
 
 use crate::notify::{DEFAULT_COMPID, DEFAULT_HOOK_TIMEOUT, DEFAULT_SYSID, Notify};
 use crate::report::Format;
@@ -416,6 +417,15 @@ pub enum RowsFormat {
 }
 
 impl JudgeArgs {
+    /// The judge the arguments name, its window settings checked too (the window's rows
+    /// wait for the rate of the source).
+    ///
+    /// # Errors
+    /// The window settings are out of range, or the rules, model or profile cannot be read.
+    pub fn judge(&self) -> anyhow::Result<Judge> {
+        Ok(Judge::new(&self.engine_config(DEFAULT_RATE_HZ)?)?)
+    }
+
     /// The window in rows at `rate_hz` rows per second.
     ///
     /// # Errors

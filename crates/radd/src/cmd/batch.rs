@@ -18,7 +18,6 @@ use radd_core::StopToken;
 use radd_core::judge::engine::Judge;
 use radd_core::judge::window::{Alert, AlertState, SeverityFilter};
 use radd_core::source::sniff;
-use radd_core::telemetry::DEFAULT_RATE_HZ;
 use radd_core::telemetry::Phase;
 use radd_core::text::sanitize;
 use radd_tui::format::{count, fmt_t};
@@ -73,7 +72,7 @@ pub fn wants_batch(args: &CheckArgs) -> bool {
 pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     // Rules and model read once; each log is judged by a fresh clone of them, with a
     // window counted in that log's rows (a CSV's are its own).
-    let judge = Judge::new(&args.judge.engine_config(DEFAULT_RATE_HZ)?)?;
+    let judge = args.judge.judge()?;
     let mut named = vec![PathBuf::from(&args.src.source)];
     named.extend(args.more.iter().cloned());
     let Found { logs, unreadable } = find_logs(&named)?;

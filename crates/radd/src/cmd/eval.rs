@@ -3,11 +3,11 @@
 use std::io::{self, Write};
 
 use radd_core::eval;
-use radd_core::judge::engine::{Judge, judge_file};
+use radd_core::judge::engine::judge_file;
 use radd_core::source::{OpenOptions, open_file};
-use radd_core::telemetry::DEFAULT_RATE_HZ;
 
 use super::outcome::Outcome;
+use super::stream::rate_for;
 use crate::cli::{EvalArgs, EvalFormat};
 
 /// # Errors
@@ -15,8 +15,8 @@ use crate::cli::{EvalArgs, EvalFormat};
 /// makes rows of), a flight that cannot be judged, or stdout cannot be written.
 pub fn run(args: &EvalArgs) -> anyhow::Result<Outcome> {
     let (manifest, base) = eval::load_manifest(&args.manifest)?;
-    let judge = Judge::new(&args.judge.engine_config(DEFAULT_RATE_HZ)?)?;
-    let rate = args.rate.unwrap_or_else(|| judge.rows_per_second());
+    let judge = args.judge.judge()?;
+    let rate = rate_for(args.rate, Some(&judge));
     // One window for every flight, so its rows must be of one length: a CSV's own rows
     // (one a second) or the rows radd makes at `rate`.
     let mut own = None;

@@ -29,7 +29,7 @@ impl<W: Write> RowsOut<W> {
 pub fn run(args: &RowsArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let mut stream = open_stream(
         &args.src,
-        rate_for(&args.src, None),
+        rate_for(args.src.rate, None),
         stop,
         Some(DEFAULT_GIVE_UP),
     )?;

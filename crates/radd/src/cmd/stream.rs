@@ -23,11 +23,10 @@ use crate::cli::{JudgeArgs, SourceArgs};
 /// and `watch` keep reconnecting (a vehicle reboots for longer than this).
 pub const DEFAULT_GIVE_UP: Duration = Duration::from_secs(10);
 
-/// The rows per second a stream is read at: `--rate`, else `judge`'s (the rate its model
-/// or profile was learnt at), else radd's default.
-pub fn rate_for(src: &SourceArgs, judge: Option<&Judge>) -> f64 {
-    src.rate
-        .unwrap_or_else(|| judge.map_or(DEFAULT_RATE_HZ, Judge::rows_per_second))
+/// The rows per second a stream is read at: `--rate` (`requested`), else `judge`'s (the
+/// rate its model or profile was learnt at), else radd's default.
+pub fn rate_for(requested: Option<f64>, judge: Option<&Judge>) -> f64 {
+    requested.unwrap_or_else(|| judge.map_or(DEFAULT_RATE_HZ, Judge::rows_per_second))
 }
 
 /// What a judging command runs: the judge the arguments name, the source read at its rate
@@ -42,8 +41,7 @@ pub fn open_judged(
     stop: &StopToken,
     give_up: Option<Duration>,
 ) -> anyhow::Result<(Engine, RowStream)> {
-    let judge_only = Judge::new(&judge.engine_config(DEFAULT_RATE_HZ)?)?;
-    open_judged_with(src, judge, judge_only, stop, give_up)
+    open_judged_with(src, judge, judge.judge()?, stop, give_up)
 }
 
 /// [`open_judged`] with the judge already made (one judge cloned for many logs).
@@ -57,7 +55,7 @@ pub fn open_judged_with(
     stop: &StopToken,
     give_up: Option<Duration>,
 ) -> anyhow::Result<(Engine, RowStream)> {
-    let stream = open_stream(src, rate_for(src, Some(&judge)), stop, give_up)?;
+    let stream = open_stream(src, rate_for(src.rate, Some(&judge)), stop, give_up)?;
     let window = args.engine_config(stream.rows_per_second())?.window;
     Ok((Engine::with_window(judge, window), stream))
 }

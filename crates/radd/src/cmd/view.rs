@@ -31,7 +31,12 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
         Mode::Live => None,
         Mode::Review => Some(DEFAULT_GIVE_UP),
     };
-    let stream = open_stream(&args.src, rate_for(&args.src, Some(&judge)), stop, give_up)?;
+    let stream = open_stream(
+        &args.src,
+        rate_for(args.src.rate, Some(&judge)),
+        stop,
+        give_up,
+    )?;
     let options = tui_options(mode, &stream, stream.link(), &args.tui)?;
     let feed = radd_tui::judge_source(stream, stop.clone(), judge);
     radd_tui::run(options, &feed, stop)?;
@@ -47,7 +52,7 @@ pub fn demo(args: &DemoArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let stream = RowStream::new(
         radd_tui::demo_source(),
         AssemblerConfig {
-            rate_hz: args.rate.unwrap_or_else(|| judge.rows_per_second()),
+            rate_hz: rate_for(args.rate, Some(&judge)),
             ..AssemblerConfig::default()
         },
     );

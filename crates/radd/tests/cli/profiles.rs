@@ -387,11 +387,13 @@ fn row_steps(args: &[&str]) -> Vec<f64> {
     let out = crate::radd().args(args).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(matches!(out.status.code(), Some(0 | 1)), "{stderr}");
-    let t: Vec<f64> = String::from_utf8(out.stdout)
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
         .unwrap()
         .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|r| r["type"] == "row")
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let t: Vec<f64> = rows(&lines)
+        .iter()
         .map(|r| r["t"].as_f64().unwrap())
         .collect();
     assert!(t.len() > 10, "{stderr}");
