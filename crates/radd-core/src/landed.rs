@@ -4,6 +4,7 @@
 //! above where the vehicle armed. Decided online, from this row and earlier ones, so the
 //! phase tracker and every rule guard can ask [`Row::airborne`].
 
+use crate::telemetry::row::GroundTransition;
 use crate::telemetry::{Field, Row};
 use crate::vehicle::VehicleKind;
 
@@ -46,7 +47,38 @@ impl LandedTracker {
     /// Fills the row's `landed` where the source did not say, and keeps the height
     /// state in step with what the source said where it did. A vehicle that does not fly
     /// (a submarine, a boat, a rover) is "off the ground" — under way — while armed.
+    /// Also marks the rows between the ground and the air ([`GroundTransition`]).
     pub fn update(&mut self, row: &mut Row, kind: VehicleKind) {
+        self.place(row, kind);
+        row.transition = match kind {
+            VehicleKind::Submarine | VehicleKind::Boat | VehicleKind::Rover => None,
+            _ => self.transition(row),
+        };
+    }
+
+    /// Whether the landed state the row now carries is not yet what its motors and height
+    /// say: low with idle motors while flying, or above idle while on the ground.
+    fn transition(&self, row: &Row) -> Option<GroundTransition> {
+        // A phase the input gave (the paper's CSV) is not the land detector's.
+        if row.phase_given || row.armed == Some(false) || self.arm_alt.is_none() {
+            return None;
+        }
+        let throttle = row.get(Field::Throttle)?;
+        let low = row
+            .get(Field::RelativeAlt)
+            .or_else(|| row.get(Field::AltMsl))
+            .zip(self.arm_alt)
+            .is_some_and(|(alt, base)| alt - base < LIFTOFF_HEIGHT_M);
+        match row.get(Field::Landed)? {
+            l if l == 0.0 && low && throttle <= IDLE_THROTTLE_PCT => {
+                Some(GroundTransition::TouchingDown)
+            }
+            l if l != 0.0 && throttle > IDLE_THROTTLE_PCT => Some(GroundTransition::LiftingOff),
+            _ => None,
+        }
+    }
+
+    fn place(&mut self, row: &mut Row, kind: VehicleKind) {
         let span = crate::phase::row_span(row.t, self.last_t);
         self.last_t = Some(row.t);
         let said = row.get(Field::Landed);
@@ -105,9 +137,7 @@ impl LandedTracker {
             }
         } else if height < LIFTOFF_HEIGHT_M && Self::still(row, climb) {
             self.low_s += span;
-            let idle = row
-                .get(Field::Throttle)
-                .is_some_and(|t| t <= IDLE_THROTTLE_PCT);
+            let idle = Self::idle(row);
             // Idle motors low down are a touch-down at once; a still climb rate alone
             // also fits a hover, so it must last.
             if idle || self.low_s >= TOUCHDOWN_S {
@@ -118,6 +148,12 @@ impl LandedTracker {
             self.low_s = 0.0;
         }
         row.set(Field::Landed, if self.airborne { 0.0 } else { 1.0 });
+    }
+
+    /// The motors at idle, where the throttle is known.
+    fn idle(row: &Row) -> bool {
+        row.get(Field::Throttle)
+            .is_some_and(|t| t <= IDLE_THROTTLE_PCT)
     }
 
     /// Not flying, as far as one row shows: the motors at idle where the throttle is
@@ -209,6 +245,48 @@ mod tests {
         r.armed = Some(true);
         t.update(&mut r, VehicleKind::Multirotor);
         assert_eq!(r.get(Field::Landed), None);
+    }
+
+    #[test]
+    fn rows_between_ground_and_air_are_marked_while_the_autopilot_lags() {
+        use GroundTransition::{LiftingOff, TouchingDown};
+        let mut t = LandedTracker::new();
+        let mut seen = Vec::new();
+        // (autopilot's landed, height, throttle %): armed idle on the ground, spooling up
+        // before the autopilot says airborne, climbing, hovering low, touching down (idle
+        // while the autopilot still says flying), then landed.
+        for (i, (landed, alt, throttle)) in [
+            (1.0, 0.0, 0.0),
+            (1.0, 0.0, 45.0),
+            (0.0, 0.4, 60.0),
+            (0.0, 0.5, 35.0),
+            (0.0, 0.0, 5.0),
+            (1.0, 0.0, 0.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut r = row(i as f64, Some(true), alt, 0.0);
+            r.set(Field::Landed, landed);
+            r.set(Field::Throttle, throttle);
+            t.update(&mut r, VehicleKind::Multirotor);
+            seen.push(r.transition);
+        }
+        assert_eq!(
+            seen,
+            [None, Some(LiftingOff), None, None, Some(TouchingDown), None]
+        );
+        // Disarmed motors, and a phase the input gave, are no transition.
+        let mut r = row(9.0, Some(false), 0.0, 0.0);
+        r.set(Field::Throttle, 45.0);
+        t.update(&mut r, VehicleKind::Multirotor);
+        assert_eq!(r.transition, None);
+        let mut t = LandedTracker::new();
+        let mut r = row(0.0, Some(true), 20.0, 0.0);
+        r.set(Field::Throttle, 40.0);
+        r.phase_given = true;
+        t.update(&mut r, VehicleKind::Multirotor);
+        assert_eq!(r.transition, None);
     }
 
     #[test]

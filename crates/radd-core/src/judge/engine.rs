@@ -219,10 +219,12 @@ impl Judge {
     }
 
     /// Rows per second a stream is read at for this judge when the user does not say:
-    /// the rate its model (or profile) was learnt at, else [`DEFAULT_RATE_HZ`].
+    /// [`DEFAULT_RATE_HZ`], or what its model (or profile) asks for
+    /// ([`Model::default_rows_per_second`]).
     pub fn rows_per_second(&self) -> f64 {
-        self.model()
-            .map_or(DEFAULT_RATE_HZ, |m| m.rows_per_second())
+        self.model().map_or(DEFAULT_RATE_HZ, |m| {
+            m.default_rows_per_second(DEFAULT_RATE_HZ)
+        })
     }
 
     /// The profile given, if any (whether or not it was set aside).

@@ -25,8 +25,8 @@ use crate::vehicle::{Vehicle, VehicleKind};
 pub const FORMAT: &str = "radd-profile";
 /// The profile file version this radd reads and writes.
 pub const FORMAT_VERSION: u64 = 1;
-/// Rows per second `radd learn` reads flights at unless told otherwise, and so the rate
-/// a profile judges at. Learnt on 5 rows/s and judged with a 2-s window, the frames'
+/// Rows per second `radd learn` reads flights at unless told otherwise, and so the
+/// length of the row a profile judges. Learnt on 5 rows/s and judged with a 2-s window, the frames'
 /// profiles raised 8 alerts on their normal flights against 1 at 1 row/s
 /// (docs/guide/profiles.md): adjacent short rows are alike, so a window of them is fewer
 /// independent votes than its length says, and the ranges mined break on their noise.

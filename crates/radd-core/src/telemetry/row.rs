@@ -12,6 +12,32 @@ use crate::vehicle::ArmedBy;
 /// earlier row is that close, so nothing is carried.
 pub const HOLD_S: f64 = 1.0;
 
+/// A row between the ground and the air. ArduCopter's land detector waits about a second
+/// before it says landed (and its take-off check lags the motors), so for a second or two
+/// the phase says flying over a vehicle on the ground, or on the ground under motors that
+/// are lifting it. Such a row is like neither phase's rows, and what was learnt per phase
+/// (mined ranges, the ensemble) does not judge it; the rules that hold in every phase do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroundTransition {
+    /// Low and with the motors at idle while the autopilot still says flying.
+    TouchingDown,
+    /// Armed on the ground with the motors above idle: spooling up to take off.
+    LiftingOff,
+}
+
+impl GroundTransition {
+    pub fn describe(self) -> &'static str {
+        match self {
+            GroundTransition::TouchingDown => {
+                "touching down: on the ground before the autopilot's land detector says so"
+            }
+            GroundTransition::LiftingOff => {
+                "lifting off: the motors above idle before the vehicle leaves the ground"
+            }
+        }
+    }
+}
+
 /// Mission phase, derived online by [`crate::phase::PhaseTracker`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Phase {
@@ -148,6 +174,9 @@ pub struct Row {
     pub gaps: Vec<MessageGap>,
     /// True when the link dropped (or data was lost) between the previous row and this one.
     pub gap_before: bool,
+    /// Between the ground and the air, where the phase the autopilot's land detector
+    /// gives is not yet what the vehicle does (set by [`crate::landed::LandedTracker`]).
+    pub transition: Option<GroundTransition>,
 }
 
 impl Row {
@@ -167,6 +196,7 @@ impl Row {
             latencies: Vec::new(),
             gaps: Vec::new(),
             gap_before: false,
+            transition: None,
         }
     }
 

@@ -4,7 +4,8 @@
 //!
 //! - the derived fields follow the tlog's row for row (correlation; the size of the
 //!   differences is in the `dataflash_sitl` tests);
-//! - every airborne row of both .bin flights is scored (no "not scored");
+//! - every airborne row of both .bin flights is scored (no "not scored"), but the few
+//!   between the ground and the air (a touch-down the land detector has not confirmed);
 //! - in the crash flight, the rows inside the labelled fault window are flagged;
 //! - the ensemble's verdict on a .bin row equals its verdict on the tlog row of the same
 //!   second for at least 95 % of the rows both judge (a bound set as the requirement "at
@@ -21,6 +22,7 @@ use std::path::PathBuf;
 use radd_core::judge::ensemble::eval;
 use radd_core::judge::ensemble::{Model, Verdict};
 use radd_core::stream::read_flight;
+use radd_core::telemetry::row::GroundTransition;
 use radd_core::telemetry::{Field, Phase, Row};
 
 fn fixture(p: &str) -> PathBuf {
@@ -103,9 +105,22 @@ fn agreement(bin: &[(f64, Phase, Verdict)], tlog: &[(f64, Phase, Verdict)]) -> (
     (same, both)
 }
 
+/// Rows between the ground and the air are not judged by the model, by design.
+fn in_transition(v: &Verdict) -> bool {
+    [GroundTransition::TouchingDown, GroundTransition::LiftingOff]
+        .iter()
+        .any(|g| v.not_scored.as_deref() == Some(g.describe()))
+}
+
 fn every_airborne_row_is_scored(v: &[(f64, Phase, Verdict)], name: &str) {
     let air: Vec<_> = v.iter().filter(|x| airborne(x.1)).collect();
     assert!(air.len() >= 50, "{name}: {} airborne rows", air.len());
+    let (transition, air): (Vec<_>, Vec<_>) = air.into_iter().partition(|x| in_transition(&x.2));
+    assert!(
+        transition.len() <= 3,
+        "{name}: {} rows between ground and air",
+        transition.len()
+    );
     for (t, _, verdict) in &air {
         assert_eq!(verdict.not_scored, None, "{name}: row t={t} not scored");
         assert_eq!(verdict.votes.len(), 5, "{name}: row t={t}");

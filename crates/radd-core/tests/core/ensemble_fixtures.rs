@@ -188,6 +188,10 @@ fn builtin_model_flags_the_motor_fault_not_the_flight_before_it() {
             );
             continue;
         }
+        if let Some(g) = row.transition {
+            assert_eq!(v.not_scored.as_deref(), Some(g.describe()));
+            continue;
+        }
         assert_eq!(v.votes.len(), 5, "{v:?}");
         if row.t < *start {
             before += 1;

@@ -4,14 +4,17 @@
 //! fixtures/sitl): not one alert on any normal flight of any frame, the frames of
 //! fixtures/frames.toml all held out, and at the default 5 rows/s an alert within 2 s of
 //! every fault that shows in a universal quantity, 1.5 s at the median. With the SITL
-//! quad's own rules and model (what `radd learn` makes of a vehicle), at the 1 row/s it
-//! was learnt at: an alert within 5 s of each of its faults (the moderate wind aside), and
-//! no alert on its held-out normal flights.
+//! quad's own rules and model (what `radd learn` makes of a vehicle), at the 5 rows/s it
+//! is judged at by default: an alert within 3 s of each of its faults (the moderate wind
+//! aside; the 3 s a vehicle it never learned is asked for), 1.5 s at the median, and no
+//! alert on its held-out normal flights. The strong wind takes 2.1 s
+//! (docs/guide/eval.md, "Faster").
 
 use crate::common;
 
 use radd_core::eval::{self, FaultKind, FlightKind, Report};
 use radd_core::judge::engine::{EngineConfig, judge_file};
+use radd_core::judge::ensemble::Model;
 use radd_core::judge::window::{WindowConfig, default_rows_at, default_window};
 use radd_core::telemetry::DEFAULT_RATE_HZ;
 
@@ -89,7 +92,7 @@ fn defaults_are_quiet_on_every_frame_and_alert_within_2_s() {
 }
 
 #[test]
-fn the_sitl_quads_own_rules_and_model_alert_within_5_s() {
+fn the_sitl_quads_own_rules_and_model_alert_within_3_s_at_their_default_rate() {
     let root = common::root();
     let cfg = EngineConfig {
         rules: vec![
@@ -100,7 +103,10 @@ fn the_sitl_quads_own_rules_and_model_alert_within_5_s() {
         model: Some(common::builtin_model()),
         ..EngineConfig::default()
     };
-    let report = evaluate("fixtures/manifest.toml", &cfg, 1.0);
+    let rate = Model::builtin().default_rows_per_second(DEFAULT_RATE_HZ);
+    assert_eq!(rate, DEFAULT_RATE_HZ, "thresholds from held-back flights");
+    let report = evaluate("fixtures/manifest.toml", &cfg, rate);
+    let mut times = Vec::new();
     let mut checked_faults = 0;
     let mut checked_normals = 0;
     for f in &report.flights {
@@ -117,10 +123,11 @@ fn the_sitl_quads_own_rules_and_model_alert_within_5_s() {
                         )
                     });
                     assert!(
-                        t <= 5.0,
-                        "{name}: first alert {t:.0} s after the onset at {} s",
+                        t <= 3.0,
+                        "{name}: first alert {t:.1} s after the onset at {} s",
                         w.onset
                     );
+                    times.push(t);
                 }
                 assert_eq!(
                     full.false_alarms, 0,
@@ -142,6 +149,8 @@ fn the_sitl_quads_own_rules_and_model_alert_within_5_s() {
         checked_faults, 4,
         "four fault flights besides the moderate wind"
     );
+    times.sort_by(f64::total_cmp);
+    assert!((times[1] + times[2]) / 2.0 <= 1.5, "median of {times:?}");
     assert!(
         checked_normals >= 3,
         "held-out normal flights checked: {checked_normals}"

@@ -84,7 +84,8 @@ pub struct LearnArgs {
     /// Where to write the profile (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Rows per second to learn at; the profile is judged at the same rate.
+    /// Rows per second to learn at. The profile judges rows of this length; from three
+    /// flights on it is judged at 5 rows/s by default, else at this rate.
     #[arg(long, default_value_t = radd_core::judge::profile::LEARN_RATE_HZ, value_parser = parse::rate)]
     pub rate: f64,
 }
@@ -193,8 +194,9 @@ pub struct SourceArgs {
     /// A log file (.tlog, DataFlash .bin, CSV; `-` for stdin, or a pipe) or a link:
     /// tcp:HOST:PORT, tcpin:ADDR:PORT, udpin:ADDR:PORT, udpout:ADDR:PORT, serial:DEV:BAUD.
     pub source: String,
-    /// Rows per second of a MAVLink link, tlog or DataFlash log (default: 5, or the rate a
-    /// --model or --profile was learnt at). A CSV's rows are its own, one a second.
+    /// Rows per second of a MAVLink link, tlog or DataFlash log (default: 5; a --model or
+    /// --profile learnt from one or two flights: the rate it was learnt at). A CSV's rows
+    /// are its own, one a second.
     #[arg(long, value_parser = parse::rate)]
     pub rate: Option<f64>,
     /// Keep reading a log file that is still being written.
@@ -313,8 +315,8 @@ pub struct EvalArgs {
     pub manifest: PathBuf,
     #[command(flatten)]
     pub judge: JudgeArgs,
-    /// Rows per second of every flight (default: 5, or the rate a --model or --profile
-    /// was learnt at). A CSV's rows are its own, one a second.
+    /// Rows per second of every flight (default: 5; a --model or --profile learnt from one
+    /// or two flights: the rate it was learnt at). A CSV's rows are its own, one a second.
     #[arg(long, value_parser = parse::rate)]
     pub rate: Option<f64>,
     #[arg(long, value_enum, default_value_t = EvalFormat::Table)]
@@ -362,7 +364,7 @@ pub struct ViewArgs {
 
 #[derive(clap::Args)]
 pub struct DemoArgs {
-    /// Rows per second (default: the rate the built-in model was learnt at, 1).
+    /// Rows per second (default: 5).
     #[arg(long, value_parser = parse::rate)]
     pub rate: Option<f64>,
     #[command(flatten)]

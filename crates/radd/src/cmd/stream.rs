@@ -23,8 +23,8 @@ use crate::cli::{JudgeArgs, SourceArgs};
 /// and `watch` keep reconnecting (a vehicle reboots for longer than this).
 pub const DEFAULT_GIVE_UP: Duration = Duration::from_secs(10);
 
-/// The rows per second a stream is read at: `--rate` (`requested`), else `judge`'s (the
-/// rate its model or profile was learnt at), else radd's default.
+/// The rows per second a stream is read at: `--rate` (`requested`), else `judge`'s
+/// ([`Judge::rows_per_second`]), else radd's default.
 pub fn rate_for(requested: Option<f64>, judge: Option<&Judge>) -> f64 {
     requested.unwrap_or_else(|| judge.map_or(DEFAULT_RATE_HZ, Judge::rows_per_second))
 }

@@ -403,19 +403,25 @@ fn row_steps(args: &[&str]) -> Vec<f64> {
 }
 
 #[test]
-fn a_profile_judges_at_the_rate_it_was_learnt_at_unless_told() {
+fn a_profile_judges_at_five_rows_a_second_from_three_flights_on_unless_told() {
     let normal = sitl("normal_05.tlog");
     let check = ["check", normal.as_str(), "--format", "jsonl"];
     // The defaults: five rows a second.
     assert!(row_steps(&check).iter().all(|s| *s == 0.2));
-    // A profile learnt at two rows a second is judged at two.
+    // Learnt from one flight at two rows a second: its thresholds were set on the rows it
+    // was fitted on, so it is judged at the rate it was learnt at.
     let profile = scratch().join("two-a-second.json");
-    let out = crate::radd()
-        .args(["learn", &sitl("normal_01.tlog"), "--rate", "2", "-o"])
-        .arg(&profile)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{out:?}");
+    let learn = |logs: &[&str], out: &Path| {
+        let o = crate::radd()
+            .arg("learn")
+            .args(logs)
+            .args(["--rate", "2", "-o"])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{o:?}");
+    };
+    learn(&[&sitl("normal_01.tlog")], &profile);
     let with = [&check[..], &["--profile", path_str(&profile)]].concat();
     assert!(row_steps(&with).iter().all(|s| *s == 0.5));
     // --rate wins.
@@ -430,4 +436,10 @@ fn a_profile_judges_at_the_rate_it_was_learnt_at_unless_told() {
     std::fs::write(&old, value.to_string()).unwrap();
     let with_old = [&check[..], &["--profile", path_str(&old)]].concat();
     assert!(row_steps(&with_old).iter().all(|s| *s == 1.0));
+    // From three flights, one is held back to set the thresholds: five rows a second.
+    let three = scratch().join("three.json");
+    let logs = ["normal_01.tlog", "normal_02.tlog", "normal_03.tlog"].map(sitl);
+    learn(&logs.each_ref().map(String::as_str), &three);
+    let with_three = [&check[..], &["--profile", path_str(&three)]].concat();
+    assert!(row_steps(&with_three).iter().all(|s| *s == 0.2));
 }

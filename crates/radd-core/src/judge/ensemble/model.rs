@@ -529,9 +529,25 @@ impl Model {
         Ok(model)
     }
 
-    /// Rows per second it was trained on, and judges at.
+    /// Rows per second it was trained on: the length of the row it judges (a shorter row
+    /// is judged as the row of this length that ends with it).
     pub fn rows_per_second(&self) -> f64 {
         self.provenance.rows_per_second.unwrap_or(1.0)
+    }
+
+    /// Rows per second a stream is read at for this model when the user does not say.
+    /// `fast` (radd's default) when its thresholds were set on flights it was not fitted
+    /// on, and it is not learnt on shorter rows still; else the rate it was learnt at.
+    /// Thresholds set on the fitted rows themselves (one or two flights) know those rows
+    /// and not the ones between them that shorter rows judge: such a profile raised an
+    /// alert on the very flight it was learnt from at 5 rows/s, none at 1
+    /// (docs/guide/profiles.md).
+    pub fn default_rows_per_second(&self, fast: f64) -> f64 {
+        if self.provenance.calibration_flights.is_empty() {
+            self.rows_per_second()
+        } else {
+            self.rows_per_second().max(fast)
+        }
     }
 
     /// The built-in model, parsed once and shared.
@@ -929,6 +945,9 @@ impl<M: Deref<Target = Model>> Scorer<M> {
         };
         if !m.phases.contains(&row.phase) {
             return Verdict::not_scored(format!("{} rows are not judged by this model", row.phase));
+        }
+        if let Some(transition) = row.transition {
+            return Verdict::not_scored(transition.describe().into());
         }
         if let Err(why) = extracted {
             return Verdict::not_scored(why.to_string());

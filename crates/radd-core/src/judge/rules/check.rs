@@ -114,6 +114,9 @@ struct PhasePlan {
 #[derive(Debug, Clone, Default)]
 pub(super) struct Plan {
     phases: Vec<PhasePlan>,
+    /// The universal rules alone: a row between the ground and the air is like neither
+    /// phase's rows ([`crate::telemetry::row::GroundTransition`]).
+    transition: PhasePlan,
 }
 
 fn armed_code(a: Option<bool>) -> u8 {
@@ -126,14 +129,20 @@ fn armed_code(a: Option<bool>) -> u8 {
 
 pub(super) fn compile(rules: &[Rule]) -> Plan {
     let mut phases = vec![PhasePlan::default(); Phase::ALL.len()];
+    let mut transition = PhasePlan::default();
     for (i, rule) in rules.iter().enumerate() {
         let (guard_field, guard_value) = rule
             .guard
             .field
             .map_or((NO_FIELD, 0.0), |(f, v)| (f.index() as u32, v));
         let armed = armed_code(rule.guard.armed);
-        for (p, plan) in Phase::ALL.iter().zip(phases.iter_mut()) {
-            if rule.scope != Scope::Universal && rule.scope != Scope::Phase(*p) {
+        let slots = Phase::ALL
+            .iter()
+            .map(|p| Scope::Phase(*p))
+            .zip(phases.iter_mut())
+            .chain([(Scope::Universal, &mut transition)]);
+        for (scope, plan) in slots {
+            if rule.scope != Scope::Universal && rule.scope != scope {
                 continue;
             }
             match &rule.subject {
@@ -197,7 +206,7 @@ pub(super) fn compile(rules: &[Rule]) -> Plan {
             }
         }
     }
-    Plan { phases }
+    Plan { phases, transition }
 }
 
 fn phase_slot(p: Phase) -> usize {
@@ -237,8 +246,13 @@ fn other_value<'r>(kind: &Kind, row: &'r Row) -> Option<(f64, Option<&'r str>, b
 
 pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
     let mut out = RowCheck::default();
-    let Some(phase) = plan.phases.get(phase_slot(row.phase)) else {
-        return out;
+    let phase = if row.transition.is_some() {
+        &plan.transition
+    } else {
+        let Some(phase) = plan.phases.get(phase_slot(row.phase)) else {
+            return out;
+        };
+        phase
     };
     let row_armed = match row.armed {
         None => u8::MAX,
@@ -399,6 +413,53 @@ pub fn fields_used(rules: &[Rule]) -> Vec<Field> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::judge::rules::RuleSet;
+    use crate::telemetry::Field;
+    use crate::telemetry::row::GroundTransition;
+
+    #[test]
+    fn a_row_between_ground_and_air_is_judged_by_the_universal_rules_alone() {
+        let rules = RuleSet::from_toml_str(
+            "t.toml",
+            r#"
+[[rule]]
+id = "landing.throttle"
+scope = "LANDING"
+field = "throttle"
+min = 20
+severity = "warning"
+sentence = "throttle {value}"
+domain = { by = "test", why = "test" }
+
+[[rule]]
+id = "any.throttle"
+scope = "universal"
+field = "throttle"
+max = 90
+severity = "warning"
+sentence = "throttle {value}"
+domain = { by = "test", why = "test" }
+"#,
+        )
+        .unwrap();
+        let mut row = Row::empty(0.0);
+        row.phase = Phase::Landing;
+        row.set(Field::Throttle, 5.0);
+        let broken = |row: &Row| -> Vec<String> {
+            rules
+                .check(row)
+                .violations
+                .into_iter()
+                .map(|v| v.rule_id)
+                .collect()
+        };
+        assert_eq!(broken(&row), ["landing.throttle"]);
+        row.transition = Some(GroundTransition::TouchingDown);
+        assert!(broken(&row).is_empty());
+        assert_eq!(rules.check(&row).checked, 1);
+        row.set(Field::Throttle, 95.0);
+        assert_eq!(broken(&row), ["any.throttle"]);
+    }
 
     #[test]
     fn next_up_and_down_step_one_value() {
