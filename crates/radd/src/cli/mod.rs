@@ -84,8 +84,9 @@ pub struct LearnArgs {
     /// Where to write the profile (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Rows per second to learn at. The profile judges rows of this length; from three
-    /// flights on it is judged at 5 rows/s by default, else at this rate.
+    /// Rows per second to learn at. The profile judges rows of this length; learnt from six
+    /// flights or more (two held back to set its thresholds) it is judged at 5 rows/s by
+    /// default, else at this rate.
     #[arg(long, default_value_t = radd_core::judge::profile::LEARN_RATE_HZ, value_parser = parse::rate)]
     pub rate: f64,
 }
@@ -195,8 +196,8 @@ pub struct SourceArgs {
     /// tcp:HOST:PORT, tcpin:ADDR:PORT, udpin:ADDR:PORT, udpout:ADDR:PORT, serial:DEV:BAUD.
     pub source: String,
     /// Rows per second of a MAVLink link, tlog or DataFlash log (default: 5; a --model or
-    /// --profile learnt from one or two flights: the rate it was learnt at). A CSV's rows
-    /// are its own, one a second.
+    /// --profile learnt from fewer than six flights: the rate it was learnt at). A CSV's
+    /// rows are its own, one a second.
     #[arg(long, value_parser = parse::rate)]
     pub rate: Option<f64>,
     /// Keep reading a log file that is still being written.
@@ -315,8 +316,9 @@ pub struct EvalArgs {
     pub manifest: PathBuf,
     #[command(flatten)]
     pub judge: JudgeArgs,
-    /// Rows per second of every flight (default: 5; a --model or --profile learnt from one
-    /// or two flights: the rate it was learnt at). A CSV's rows are its own, one a second.
+    /// Rows per second of every flight (default: 5; a --model or --profile learnt from
+    /// fewer than six flights: the rate it was learnt at). A CSV's rows are its own, one a
+    /// second.
     #[arg(long, value_parser = parse::rate)]
     pub rate: Option<f64>,
     #[arg(long, value_enum, default_value_t = EvalFormat::Table)]

@@ -403,7 +403,7 @@ fn row_steps(args: &[&str]) -> Vec<f64> {
 }
 
 #[test]
-fn a_profile_judges_at_five_rows_a_second_from_three_flights_on_unless_told() {
+fn a_profile_judges_at_five_rows_a_second_from_six_flights_on_unless_told() {
     let normal = sitl("normal_05.tlog");
     let check = ["check", normal.as_str(), "--format", "jsonl"];
     // The defaults: five rows a second.
@@ -436,10 +436,18 @@ fn a_profile_judges_at_five_rows_a_second_from_three_flights_on_unless_told() {
     std::fs::write(&old, value.to_string()).unwrap();
     let with_old = [&check[..], &["--profile", path_str(&old)]].concat();
     assert!(row_steps(&with_old).iter().all(|s| *s == 1.0));
-    // From three flights, one is held back to set the thresholds: five rows a second.
-    let three = scratch().join("three.json");
-    let logs = ["normal_01.tlog", "normal_02.tlog", "normal_03.tlog"].map(sitl);
-    learn(&logs.each_ref().map(String::as_str), &three);
-    let with_three = [&check[..], &["--profile", path_str(&three)]].concat();
-    assert!(row_steps(&with_three).iter().all(|s| *s == 0.2));
+    // From six flights, two are held back to set the thresholds: five rows a second.
+    let six = scratch().join("six.json");
+    let logs = [
+        "normal_01.tlog",
+        "normal_02.tlog",
+        "normal_03.tlog",
+        "normal_04.tlog",
+        "normal_06.tlog",
+        "normal_07.tlog",
+    ]
+    .map(sitl);
+    learn(&logs.each_ref().map(String::as_str), &six);
+    let with_six = [&check[..], &["--profile", path_str(&six)]].concat();
+    assert!(row_steps(&with_six).iter().all(|s| *s == 0.2));
 }

@@ -124,6 +124,16 @@ impl TrainConfig {
     }
 }
 
+/// Held-back flights a model's thresholds must come from for it to judge at radd's
+/// default 5 rows/s rather than the rate it was learnt at. Thresholds set on the fitted
+/// rows themselves know those rows and not the ones between them that shorter rows
+/// judge (a profile of one flight alerted on that very flight at 5 rows/s, not at 1);
+/// set on one held-back flight they know that flight's noise. Profiles of the SITL quad
+/// learnt from 1–5 flights (at most one held back) raised 8–56 % more alerts on its
+/// other normal flights at 5 rows/s than at 1; from 8 flights (two held back or more)
+/// the same number (docs/guide/eval.md, "A model's default rate").
+pub const FAST_MIN_CALIBRATION_FLIGHTS: usize = 2;
+
 /// Where a model came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default)]
@@ -535,15 +545,12 @@ impl Model {
         self.provenance.rows_per_second.unwrap_or(1.0)
     }
 
-    /// Rows per second a stream is read at for this model when the user does not say.
-    /// `fast` (radd's default) when its thresholds were set on flights it was not fitted
-    /// on, and it is not learnt on shorter rows still; else the rate it was learnt at.
-    /// Thresholds set on the fitted rows themselves (one or two flights) know those rows
-    /// and not the ones between them that shorter rows judge: such a profile raised an
-    /// alert on the very flight it was learnt from at 5 rows/s, none at 1
-    /// (docs/guide/profiles.md).
+    /// Rows per second a stream is read at for this model when the user does not say:
+    /// `fast` (radd's default) when its thresholds were set on at least
+    /// [`FAST_MIN_CALIBRATION_FLIGHTS`] held-back flights (and it was not learnt on
+    /// shorter rows still), else the rate it was learnt at.
     pub fn default_rows_per_second(&self, fast: f64) -> f64 {
-        if self.provenance.calibration_flights.is_empty() {
+        if self.provenance.calibration_flights.len() < FAST_MIN_CALIBRATION_FLIGHTS {
             self.rows_per_second()
         } else {
             self.rows_per_second().max(fast)
