@@ -71,7 +71,8 @@ impl Component {
             | F::PitchError
             | F::Ahrs2Roll
             | F::Ahrs2Pitch
-            | F::Heading => Component::Attitude,
+            | F::Heading
+            | F::RateSwing => Component::Attitude,
             F::AltMsl
             | F::RelativeAlt
             | F::Vz
@@ -310,6 +311,10 @@ fn phrase(f: Field, v: &Violation, row: &Row) -> String {
             battery_phrase(row).unwrap_or_else(|| plain_violation(v, Some(f)))
         }
         Field::ClipRate => format!("accelerometers clipping {:.0} times a second", v.value),
+        Field::RateSwing => format!(
+            "roll and pitch rates swinging {:.0}°/s",
+            v.value.to_degrees()
+        ),
         Field::EkfVelVariance
         | Field::EkfPosHorizVariance
         | Field::EkfPosVertVariance

@@ -22,6 +22,7 @@ use super::field::{Combine, FIELDS, Field};
 use super::mapping::{self, Format};
 use super::row::{HOLD_S, Latency, MessageGap, Row, TextEvent};
 use super::statustext::ChunkJoiner;
+use super::swing::RateSwing;
 use super::watchdog::{self, Silence, Watchdog};
 use crate::event::{Event, Sample, TimedMessage};
 use crate::vehicle::{
@@ -239,6 +240,8 @@ pub struct Assembler {
     last_seen: HashMap<&'static str, f64>,
     gap_next: bool,
     samples: Vec<Sample>,
+    /// The rate samples of the last second ([`Field::RateSwing`]).
+    swing: RateSwing,
     texts: ChunkJoiner,
     notices: Vec<Notice>,
     silences: Vec<Silence>,
@@ -298,6 +301,7 @@ impl Assembler {
             last_seen: HashMap::new(),
             gap_next: false,
             samples: Vec::new(),
+            swing: RateSwing::new(),
             texts: ChunkJoiner::default(),
             notices: Vec::new(),
             silences: Vec::new(),
@@ -471,6 +475,7 @@ impl Assembler {
         self.armed_by = None;
         self.landed = None;
         self.last_seen.clear();
+        self.swing.clear();
         self.await_clock = true;
     }
 
@@ -696,6 +701,7 @@ impl Assembler {
         self.recent.fill((f64::NAN, f64::NAN));
         self.pending.clear();
         self.last_seen.clear();
+        self.swing.clear();
         self.texts = ChunkJoiner::default();
     }
 
@@ -969,6 +975,7 @@ impl Assembler {
         match sample {
             Sample::Value(field, v) => {
                 bucket.add(field, v);
+                self.swing.push(field, t, v);
                 if matches!(
                     field,
                     Field::HomeLat
@@ -1072,6 +1079,9 @@ impl Assembler {
             }
         }
         row.set(Field::MessageRate, f64::from(b.messages) / self.period);
+        if let Some(swing) = self.swing.before(t + self.period) {
+            row.set(Field::RateSwing, swing);
+        }
         row.mode.clone_from(&self.mode);
         row.armed = self.armed;
         row.armed_by = self.armed_by;

@@ -169,6 +169,7 @@ fields! {
     VoltsPerCell = "volts_per_cell", "V", Last, "battery voltage per cell, the cells counted from the resting voltage before arming (derived)";
     CellSag = "cell_sag", "V", Last, "volts per cell below what this flight's pack gave at the same current (derived: the pack fitted over the last minute of flight)";
     ClipRate = "clip_rate", "count/s", Last, "accelerometer clipping events per second, all IMUs (derived from the clip counters)";
+    RateSwing = "rate_swing", "rad/s", Last, "how far the roll and pitch rates swing: the standard deviation of their samples over the last second, combined (derived)";
 }
 
 impl Field {

@@ -8,6 +8,7 @@ pub mod mapping;
 pub mod row;
 pub mod span;
 pub mod statustext;
+pub mod swing;
 pub mod watchdog;
 
 pub use assemble::{Assembler, AssemblerConfig, ClockStats, DEFAULT_RATE_HZ, Notice};

@@ -3,7 +3,8 @@
 //! With the defaults (rules that hold on any multirotor, chosen on the quads of
 //! fixtures/sitl): not one alert on any normal flight of any frame, the frames of
 //! fixtures/frames.toml all held out, and at the default 5 rows/s an alert within 2 s of
-//! every fault that shows in a universal quantity, 1.5 s at the median. With the SITL
+//! every motor, barometer and battery fault, 1.5 s at the median, and within 3 s of the
+//! mis-tuned quad's oscillation. With the SITL
 //! quad's own rules and model (what `radd learn` makes of a vehicle), at the 5 rows/s it
 //! is judged at by default: an alert within 3 s of each of its faults (the moderate wind
 //! aside; the 3 s a vehicle it never learned is asked for), 1.5 s at the median, and no
@@ -35,21 +36,24 @@ fn evaluate(manifest: &str, cfg: &EngineConfig, rate: f64) -> Report {
     .expect("eval")
 }
 
-/// Faults a universal quantity shows: motors, attitude, the autopilot's health bits, the
-/// pack. A degraded motor an octa compensates for, a mis-tune and the winds need what a
-/// vehicle's own profile learns.
-fn seen_by_defaults(kind: FaultKind) -> bool {
-    matches!(
-        kind,
+/// Faults a universal quantity shows, with how soon after the onset the defaults must
+/// alert: motors, attitude, the autopilot's health bits and the pack within 2 s (alerts an
+/// operator can act on); rate loops that oscillate, on a frame the bounds were not chosen
+/// on, within 3 s (a vehicle radd never learned). A degraded motor an octa compensates
+/// for and the winds need what a vehicle's own profile learns.
+fn seen_by_defaults(kind: FaultKind) -> Option<f64> {
+    match kind {
         FaultKind::MotorFailure
-            | FaultKind::MotorFailureCrash
-            | FaultKind::BaroFailure
-            | FaultKind::BatterySag
-    )
+        | FaultKind::MotorFailureCrash
+        | FaultKind::BaroFailure
+        | FaultKind::BatterySag => Some(2.0),
+        FaultKind::Oscillation => Some(3.0),
+        _ => None,
+    }
 }
 
 #[test]
-fn defaults_are_quiet_on_every_frame_and_alert_within_2_s() {
+fn defaults_are_quiet_on_every_frame_and_alert_in_time() {
     let cfg = EngineConfig::default();
     let mut faults = 0;
     let mut normals = 0;
@@ -68,13 +72,13 @@ fn defaults_are_quiet_on_every_frame_and_alert_within_2_s() {
                 FlightKind::Fault => {
                     assert_eq!(rules.false_alarms, 0, "{name}: alerts outside the fault");
                     for (w, t) in f.faults.iter().zip(&rules.time_to_alert) {
-                        if !seen_by_defaults(w.kind) {
+                        let Some(within) = seen_by_defaults(w.kind) else {
                             continue;
-                        }
+                        };
                         let t = t.unwrap_or_else(|| {
                             panic!("{name}: no alert for the {:?} fault", w.kind)
                         });
-                        assert!(t <= 2.0, "{name}: first alert {t:.1} s after the onset");
+                        assert!(t <= within, "{name}: first alert {t:.1} s after the onset");
                         times.push(t);
                         faults += 1;
                     }
@@ -82,7 +86,10 @@ fn defaults_are_quiet_on_every_frame_and_alert_within_2_s() {
             }
         }
     }
-    assert_eq!(faults, 5, "crash, quad baro, hexa motor, hexa baro, 4S sag");
+    assert_eq!(
+        faults, 6,
+        "crash, quad baro, hexa motor, hexa baro, 4S sag, oscillation"
+    );
     times.sort_by(f64::total_cmp);
     assert!(times[times.len() / 2] <= 1.5, "median of {times:?}");
     assert_eq!(

@@ -18,6 +18,8 @@ const AGREED: &[&str] = &[
     "multirotor.vibration-y",
     "multirotor.vibration-z",
     "multirotor.clipping",
+    // One take-off on the collapsing pack wobbled at up to 140°/s within a second, 1 m up.
+    "multirotor.rate-swing",
 ];
 
 #[test]

@@ -262,6 +262,9 @@ fn assert_same_rows(live: &[Value], file: &[Value], bin: &Path) -> HashMap<Field
                 (Field::HomeDist, _) => 1e-6,
                 // Carried by EXTENDED_SYS_STATE, worked out again by the same tracker.
                 (Field::Landed, _) => 0.0,
+                // The spread of the rate samples: the replay sends ATTITUDE at its own
+                // rate, not every RATE record of the log.
+                (Field::RateSwing, _) => continue,
                 // Worked out again by the client from the fields carried (checked
                 // themselves), which MAVLink may carry as 0 where the log had none.
                 (f, _) if derived::DERIVED.contains(&f) => continue,

@@ -50,7 +50,7 @@ fn the_config_file_sets_what_the_flags_do_not() {
         ["raised", "cleared"]
     );
     let stdout = String::from_utf8(out.stdout).unwrap();
-    assert!(stdout.starts_with("ALERT raised at 1:19.8"), "{stdout}");
+    assert!(stdout.starts_with("ALERT raised at 1:19.4"), "{stdout}");
 
     // A flag wins over the file: the log goes where the flag says, not to the file's.
     let flag_log = dir.path().join("from-flag.jsonl");
