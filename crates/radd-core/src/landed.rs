@@ -63,17 +63,15 @@ impl LandedTracker {
         if row.phase_given || row.armed == Some(false) || self.arm_alt.is_none() {
             return None;
         }
-        let throttle = row.get(Field::Throttle)?;
+        let idle = Self::idle(row)?;
         let low = row
             .get(Field::RelativeAlt)
             .or_else(|| row.get(Field::AltMsl))
             .zip(self.arm_alt)
             .is_some_and(|(alt, base)| alt - base < LIFTOFF_HEIGHT_M);
         match row.get(Field::Landed)? {
-            l if l == 0.0 && low && throttle <= IDLE_THROTTLE_PCT => {
-                Some(GroundTransition::TouchingDown)
-            }
-            l if l != 0.0 && throttle > IDLE_THROTTLE_PCT => Some(GroundTransition::LiftingOff),
+            l if l == 0.0 && low && idle => Some(GroundTransition::TouchingDown),
+            l if l != 0.0 && !idle => Some(GroundTransition::LiftingOff),
             _ => None,
         }
     }
@@ -137,7 +135,7 @@ impl LandedTracker {
             }
         } else if height < LIFTOFF_HEIGHT_M && Self::still(row, climb) {
             self.low_s += span;
-            let idle = Self::idle(row);
+            let idle = Self::idle(row) == Some(true);
             // Idle motors low down are a touch-down at once; a still climb rate alone
             // also fits a hover, so it must last.
             if idle || self.low_s >= TOUCHDOWN_S {
@@ -150,19 +148,15 @@ impl LandedTracker {
         row.set(Field::Landed, if self.airborne { 0.0 } else { 1.0 });
     }
 
-    /// The motors at idle, where the throttle is known.
-    fn idle(row: &Row) -> bool {
-        row.get(Field::Throttle)
-            .is_some_and(|t| t <= IDLE_THROTTLE_PCT)
+    /// Whether the motors are at idle; `None` without a throttle.
+    fn idle(row: &Row) -> Option<bool> {
+        row.get(Field::Throttle).map(|t| t <= IDLE_THROTTLE_PCT)
     }
 
     /// Not flying, as far as one row shows: the motors at idle where the throttle is
     /// known (a low hover holds its climb rate at 0 too), else standing still.
     fn still(row: &Row, climb: f64) -> bool {
-        match row.get(Field::Throttle) {
-            Some(t) => t <= IDLE_THROTTLE_PCT,
-            None => climb.abs() < STILL_CLIMB,
-        }
+        Self::idle(row).unwrap_or(climb.abs() < STILL_CLIMB)
     }
 }
 
