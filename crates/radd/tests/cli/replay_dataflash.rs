@@ -256,15 +256,14 @@ fn assert_same_rows(live: &[Value], file: &[Value], bin: &Path) -> HashMap<Field
             let want = want.as_f64().unwrap();
             let got = lv.get(name).and_then(Value::as_f64);
             let tolerance = match (field, carried(field)) {
-                // The transport's own count (messages per row), not the log's.
-                (Field::MessageRate, _) => continue,
+                // The transport's own count (messages per row), not the log's; and the
+                // spread of the rate samples, which the replay sends as ATTITUDE at its
+                // own rate, not as every RATE record of the log.
+                (Field::MessageRate | Field::RateSwing, _) => continue,
                 // Worked out again by the client from position and home, which survive.
                 (Field::HomeDist, _) => 1e-6,
                 // Carried by EXTENDED_SYS_STATE, worked out again by the same tracker.
                 (Field::Landed, _) => 0.0,
-                // The spread of the rate samples: the replay sends ATTITUDE at its own
-                // rate, not every RATE record of the log.
-                (Field::RateSwing, _) => continue,
                 // Worked out again by the client from the fields carried (checked
                 // themselves), which MAVLink may carry as 0 where the log had none.
                 (f, _) if derived::DERIVED.contains(&f) => continue,
