@@ -157,7 +157,10 @@ fn the_sitl_quads_own_rules_and_model_alert_within_3_s_at_their_default_rate() {
         "four fault flights besides the moderate wind"
     );
     times.sort_by(f64::total_cmp);
-    assert!((times[1] + times[2]) / 2.0 <= 1.5, "median of {times:?}");
+    assert!(
+        f64::midpoint(times[1], times[2]) <= 1.5,
+        "median of {times:?}"
+    );
     assert!(
         checked_normals >= 3,
         "held-out normal flights checked: {checked_normals}"
