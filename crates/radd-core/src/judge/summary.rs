@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::matrix::{Judged, Violation};
+use super::rules::fmt_value;
 use super::severity::Severity;
 use crate::telemetry::field::Field;
 use crate::telemetry::row::{Row, TextEvent};
@@ -234,45 +235,63 @@ fn scale_floor(field: Option<Field>) -> f64 {
     }
 }
 
-/// A value as a person reads it: angles in degrees, everything with its unit.
-pub fn with_unit(value: f64, unit: &str) -> String {
+/// A value as a person reads it, in the unit and with the decimals a person reads it
+/// in: angles in degrees, everything with its unit.
+fn shown(value: f64, unit: &str) -> (f64, &str, usize) {
     match unit {
-        "rad" => format!("{:.0}°", value.to_degrees()),
-        "rad/s" => format!("{:.0}°/s", value.to_degrees()),
-        "deg" => format!("{value:.0}°"),
-        "degC" => format!("{value:.1} °C"),
-        "%" => format!("{value:.0} %"),
-        "V" => format!("{value:.2} V"),
-        "A" => format!("{value:.1} A"),
-        "us" => format!("{value:.0} µs"),
-        "s" => format!("{value:.1} s"),
-        "bool" | "enum" | "bits" | "count" | "index" => format!("{value:.0}"),
-        "ratio" => format!("{value:.2}"),
-        _ => format!("{} {unit}", compact(value)),
+        "rad" => (value.to_degrees(), "°", 0),
+        "rad/s" => (value.to_degrees(), "°/s", 0),
+        "deg" => (value, "°", 0),
+        "degC" => (value, " °C", 1),
+        "%" => (value, " %", 0),
+        "V" => (value, " V", 2),
+        "A" => (value, " A", 1),
+        "us" => (value, " µs", 0),
+        "s" => (value, " s", 1),
+        "bool" | "enum" | "bits" | "count" | "index" => (value, "", 0),
+        "ratio" => (value, "", 2),
+        // One decimal for ordinary magnitudes, none for large ones.
+        _ => (value, unit, usize::from(value.abs() < 100.0)),
     }
 }
 
-/// One decimal for ordinary magnitudes, none for large ones.
-fn compact(v: f64) -> String {
-    if v.abs() >= 100.0 {
-        format!("{v:.0}")
+/// A number and its unit's suffix, with a space between them where one is read.
+fn suffixed(number: &str, suffix: &str) -> String {
+    if suffix.is_empty() || suffix.starts_with([' ', '°']) {
+        format!("{number}{suffix}")
     } else {
-        format!("{v:.1}")
+        format!("{number} {suffix}")
     }
 }
 
-/// "`subject` `value` above `bound`", in the subject's unit.
+/// A value with its unit, as [`shown`].
+pub fn with_unit(value: f64, unit: &str) -> String {
+    let (v, suffix, decimals) = shown(value, unit);
+    suffixed(&format!("{v:.decimals$}"), suffix)
+}
+
+/// The same with three significant digits: for a value so near its bound that the usual
+/// decimals would show the two alike.
+fn with_unit_precise(value: f64, unit: &str) -> String {
+    let (v, suffix, _) = shown(value, unit);
+    suffixed(&fmt_value(v), suffix)
+}
+
+/// "vibration z 0.9 m/s/s above 0.8 m/s/s": the field, its value and the bound it crossed.
 fn plain_violation(v: &Violation, field: Option<Field>) -> String {
     let unit = field.map_or("s", |f| f.info().unit);
     let name = field
         .map_or(v.subject.as_str(), |f| f.name())
         .replace('_', " ");
     let dir = if v.value < v.bound { "below" } else { "above" };
-    format!(
-        "{name} {} {dir} {}",
-        with_unit(v.value, unit),
-        with_unit(v.bound, unit)
-    )
+    let (mut value, mut bound) = (with_unit(v.value, unit), with_unit(v.bound, unit));
+    if value == bound {
+        (value, bound) = (
+            with_unit_precise(v.value, unit),
+            with_unit_precise(v.bound, unit),
+        );
+    }
+    format!("{name} {value} {dir} {bound}")
 }
 
 /// The finding in plain words, with the row's related values where they explain it.
@@ -282,14 +301,19 @@ fn phrase(f: Field, v: &Violation, row: &Row) -> String {
         Field::MotorMax | Field::MotorSpread | Field::Throttle => {
             motor_phrase(row).unwrap_or_else(|| plain_violation(v, Some(f)))
         }
-        Field::RollError | Field::Roll => match (row.get(Field::Roll), row.get(Field::NavRoll)) {
-            (Some(a), Some(t)) => format!("roll {} against {} commanded", deg(a), deg(t)),
-            _ => plain_violation(v, Some(f)),
-        },
-        Field::PitchError | Field::Pitch => {
-            match (row.get(Field::Pitch), row.get(Field::NavPitch)) {
-                (Some(a), Some(t)) => format!("pitch {} against {} commanded", deg(a), deg(t)),
-                _ => plain_violation(v, Some(f)),
+        // The value is what the rule judged (on short rows, the second that ends with the
+        // row), so the words say that and not the row's own attitude.
+        Field::RollError | Field::PitchError | Field::Roll | Field::Pitch => {
+            let (axis, target) = match f {
+                Field::RollError | Field::Roll => ("roll", Field::NavRoll),
+                _ => ("pitch", Field::NavPitch),
+            };
+            match (row.get(target), f) {
+                (Some(t), Field::RollError | Field::PitchError) => {
+                    format!("{axis} {} off the {} commanded", deg(v.value.abs()), deg(t))
+                }
+                (Some(t), _) => format!("{axis} {} against {} commanded", deg(v.value), deg(t)),
+                (None, _) => plain_violation(v, Some(f)),
             }
         }
         Field::AltError => {
@@ -521,7 +545,7 @@ mod tests {
         assert_eq!(
             s.reasons(),
             [
-                "roll 52° against 0° commanded",
+                "roll 52° off the 0° commanded",
                 "altitude 4.1 m below its target and falling 2.3 m/s",
                 "vibration z 90.0 m/s/s above 60.0 m/s/s",
             ]

@@ -1,13 +1,15 @@
 //! What each fault fixture's first alert says: a sentence a pilot understands, naming the
 //! part of the vehicle and its value, and how serious it is. The flights are judged as a
 //! user would judge them — the defaults on the frames and the quads' faults the defaults
-//! see, the SITL quad's own rules and model on the faults only they see.
+//! see, the SITL quad's own rules and model on the faults only they see, at the default
+//! rate and window.
 
 use std::path::PathBuf;
 
 use radd_core::judge::engine::{EngineConfig, judge_file};
 use radd_core::judge::severity::Severity;
-use radd_core::judge::window::{self, Alert, Change, Window};
+use radd_core::judge::window::{self, Alert, Change, Window, WindowConfig};
+use radd_core::telemetry::DEFAULT_RATE_HZ;
 
 use crate::common::{builtin_model, root};
 
@@ -25,8 +27,11 @@ fn first_alert(file: &str, quad_rules: bool) -> Alert {
         EngineConfig::default()
     };
     let path: PathBuf = root().join("fixtures").join(file);
-    let rows = judge_file(&path, &cfg, 1.0, |_| {}).expect("judged");
-    let mut w = Window::new(window::default_window());
+    let rows = judge_file(&path, &cfg, DEFAULT_RATE_HZ, |_| {}).expect("judged");
+    let mut w = Window::new(WindowConfig {
+        length: window::default_rows_at(DEFAULT_RATE_HZ),
+        ..window::default_window()
+    });
     rows.iter()
         .find_map(|j| match w.push_judged(j) {
             Some(Change::Raised(a)) => Some(a),
@@ -54,7 +59,7 @@ fn a_motor_failure_names_the_attitude_lost_and_the_saturated_motor() {
         false,
         Severity::Critical,
         &[
-            "roll 64° against 7° commanded",
+            "roll 65° off the 21° commanded",
             "motor 1 at 95 % output, lowest 15 %",
         ],
     );
@@ -63,7 +68,7 @@ fn a_motor_failure_names_the_attitude_lost_and_the_saturated_motor() {
         false,
         Severity::Critical,
         &[
-            "pitch -12° against 16° commanded",
+            "pitch 38° off the 19° commanded",
             "motor 1 at 95 % output, lowest 15 %",
         ],
     );
@@ -90,7 +95,7 @@ fn a_sagging_battery_is_told_per_cell_against_its_current() {
         "sitl-frames/f_quad4s_battery_sag_01.tlog",
         false,
         Severity::Warning,
-        &["battery 3.55 V/cell at 26.6 A, 0.65 V below this flight's level at that current"],
+        &["battery 3.55 V/cell at 26.1 A, 0.65 V below this flight's level at that current"],
     );
 }
 
@@ -101,7 +106,7 @@ fn a_degraded_actuator_names_the_roll_rate_and_the_servo() {
         true,
         Severity::Warning,
         &[
-            "gyro1 x -30°/s below -27°/s",
+            "gyro1 x -34°/s below -27°/s",
             "rollspeed -30°/s below -27°/s",
             "servo1 1896 µs above 1828 µs",
         ],
@@ -115,9 +120,19 @@ fn strong_wind_names_the_shaking_and_the_ensemble() {
         true,
         Severity::Warning,
         &[
-            "vibration y 1.1 m/s/s above 0.6 m/s/s",
-            "accel1 y 4.0 m/s/s above 3.2 m/s/s",
-            "unusual flight data (5 of 5 models: k-means, DBSCAN, OPTICS, LOF, OCSVM)",
+            "vibration y 0.7 m/s/s above 0.6 m/s/s",
+            "accel1 y 3.22 m/s/s above 3.17 m/s/s",
+            "unusual flight data (4 of 5 models: k-means, DBSCAN, OPTICS, OCSVM)",
         ],
+    );
+}
+
+#[test]
+fn an_oscillating_tune_names_the_swinging_rates() {
+    says(
+        "sitl-frames/f_quadx4s_oscillation_01.tlog",
+        false,
+        Severity::Warning,
+        &["roll and pitch rates swinging 66°/s"],
     );
 }

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 pub use check::{RowCheck, Violation};
 pub use file::{Diagnostic, RuleFileError};
 pub use model::{
-    Condition, Direction, Guard, Limit, MinedSource, Provenance, Rule, Scope, Subject,
+    Condition, Direction, Guard, Limit, MinedSource, Provenance, Rule, Scope, Subject, fmt_value,
 };
 
 use crate::telemetry::Row;
