@@ -25,6 +25,7 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
         args.src.follow = true;
     }
     let judge = judge_for(&args.tui, None)?;
+    super::stream::say_slow_rate(args.src.rate, &judge);
     // `tail` waits for a vehicle that reboots or a link that comes back, for as long as
     // it takes; `view` of a link ends as `check` does.
     let give_up = match mode {

@@ -204,6 +204,27 @@ fn one_flight_makes_a_profile() {
         0,
     );
     assert!(alerts(&lines).is_empty(), "its own flight alerts: {err}");
+    // Read slower than the default, and said so: the user asked for nothing.
+    assert!(
+        err.contains(
+            "radd: the profile was learnt from 1 flight, its thresholds set on the rows it was fitted on: read at 1 row/s"
+        ),
+        "{err}"
+    );
+    let (_, told) = radd_json(
+        &[
+            "check",
+            &sitl("normal_06.tlog"),
+            "--profile",
+            path_str(&path),
+            "--rate",
+            "1",
+            "--format",
+            "jsonl",
+        ],
+        0,
+    );
+    assert!(!told.contains("learnt from 1 flight"), "{told}");
 }
 
 #[test]
