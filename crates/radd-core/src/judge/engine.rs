@@ -241,8 +241,8 @@ impl Judge {
         self.span.push(&row);
         // The ensemble takes the row itself: its scorer spans rows by the model's own
         // row length.
-        let spanned = (self.span.len() > 1).then(|| self.span.combined(&row));
-        let judged = spanned.as_ref().unwrap_or(&row);
+        let spanned = self.span.combined(&row);
+        let judged = spanned.as_ref();
         let not_scored = |reason: String| Verdict {
             votes: Vec::new(),
             anomalous: false,

@@ -2,6 +2,7 @@
 //! when rows are shorter than the one-second rows their bounds were chosen, mined and
 //! trained on. Each short row is judged as the second that ends with it.
 
+use std::borrow::Cow;
 use std::collections::VecDeque;
 
 use super::field::{Combine, FIELDS, Field};
@@ -70,12 +71,12 @@ impl Span {
     /// The newest row with its values combined over the span, field by field as the
     /// assembler combines samples (means, angles on the circle, the last reading). A
     /// value the newest row lacks, or holds as no number, stays so: a row is not judged
-    /// on older readings alone.
-    pub fn combined(&self, newest: &Row) -> Row {
-        let mut out = newest.clone();
+    /// on older readings alone. A span of one row is that row, not a copy of it.
+    pub fn combined<'r>(&self, newest: &'r Row) -> Cow<'r, Row> {
         if self.rows.len() < 2 {
-            return out;
+            return Cow::Borrowed(newest);
         }
+        let mut out = newest.clone();
         for (i, info) in FIELDS.iter().enumerate() {
             if !out.values[i].is_finite() {
                 continue;
@@ -108,7 +109,7 @@ impl Span {
                 }
             };
         }
-        out
+        Cow::Owned(out)
     }
 }
 
@@ -154,7 +155,9 @@ mod tests {
         // At one row a second the span is the row itself.
         let mut one = Span::new(JUDGED_SPAN_S);
         one.push(&row(0.0, 0.5, 0.0));
-        one.push(&row(1.0, 0.1, 0.0));
+        let newest = row(1.0, 0.1, 0.0);
+        one.push(&newest);
         assert_eq!(one.len(), 1);
+        assert!(matches!(one.combined(&newest), Cow::Borrowed(_)));
     }
 }

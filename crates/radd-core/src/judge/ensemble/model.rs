@@ -942,14 +942,10 @@ impl<M: Deref<Target = Model>> Scorer<M> {
         let state = &mut self.states[self.rows_scored % per_own];
         self.rows_scored += 1;
         let m = &*self.model;
-        let extracted = if self.span.len() > 1 {
-            let spanned = self.span.combined(row);
-            state.extract_except(&m.features, &spanned, &mut self.raw, |j| {
-                m.scaler.is_ignored(j)
-            })
-        } else {
-            state.extract_except(&m.features, row, &mut self.raw, |j| m.scaler.is_ignored(j))
-        };
+        let spanned = self.span.combined(row);
+        let extracted = state.extract_except(&m.features, &spanned, &mut self.raw, |j| {
+            m.scaler.is_ignored(j)
+        });
         if !m.phases.contains(&row.phase) {
             return Verdict::not_scored(format!("{} rows are not judged by this model", row.phase));
         }
