@@ -25,6 +25,18 @@ fn scratch() -> &'static Path {
     DIR.get_or_init(|| tempfile::tempdir().unwrap()).path()
 }
 
+/// `radd learn LOGS... ARGS -o OUT`, as it ran.
+fn learn(logs: &[&str], args: &[&str], out: &Path) -> std::process::Output {
+    crate::radd()
+        .arg("learn")
+        .args(logs)
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 /// The profile learnt once on [`LEARNT_ON`], and what `radd learn` said.
 fn quad_profile() -> &'static (PathBuf, String) {
     static PROFILE: OnceLock<(PathBuf, String)> = OnceLock::new();
@@ -34,13 +46,8 @@ fn quad_profile() -> &'static (PathBuf, String) {
             .iter()
             .map(|n| sitl(&format!("normal_{n}.tlog")))
             .collect();
-        let out = crate::radd()
-            .arg("learn")
-            .args(&logs)
-            .arg("-o")
-            .arg(&path)
-            .output()
-            .unwrap();
+        let logs: Vec<&str> = logs.iter().map(String::as_str).collect();
+        let out = learn(&logs, &[], &path);
         let err = String::from_utf8_lossy(&out.stderr).into_owned();
         assert!(out.status.success(), "{err}");
         (path, err)
@@ -184,11 +191,7 @@ fn a_quad_profile_on_a_hexa_is_set_aside_in_one_line() {
 #[test]
 fn one_flight_makes_a_profile() {
     let path = scratch().join("one.json");
-    let out = crate::radd()
-        .args(["learn", &sitl("normal_06.tlog"), "-o"])
-        .arg(&path)
-        .output()
-        .unwrap();
+    let out = learn(&[&sitl("normal_06.tlog")], &[], &path);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("of 1 flight of"), "{err}");
@@ -230,16 +233,14 @@ fn one_flight_makes_a_profile() {
 #[test]
 fn flights_of_two_vehicles_make_no_profile() {
     let path = scratch().join("mixed.json");
-    let out = crate::radd()
-        .args([
-            "learn",
+    let out = learn(
+        &[
             &sitl("normal_06.tlog"),
             "fixtures/sitl-frames/f_hexa_normal_01.tlog",
-            "-o",
-        ])
-        .arg(&path)
-        .output()
-        .unwrap();
+        ],
+        &[],
+        &path,
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
@@ -432,17 +433,11 @@ fn a_profile_judges_at_five_rows_a_second_from_six_flights_on_unless_told() {
     // Learnt from one flight at two rows a second: its thresholds were set on the rows it
     // was fitted on, so it is judged at the rate it was learnt at.
     let profile = scratch().join("two-a-second.json");
-    let learn = |logs: &[&str], out: &Path| {
-        let o = crate::radd()
-            .arg("learn")
-            .args(logs)
-            .args(["--rate", "2", "-o"])
-            .arg(out)
-            .output()
-            .unwrap();
+    let learn_at_two = |logs: &[&str], out: &Path| {
+        let o = learn(logs, &["--rate", "2"], out);
         assert!(o.status.success(), "{o:?}");
     };
-    learn(&[&sitl("normal_01.tlog")], &profile);
+    learn_at_two(&[&sitl("normal_01.tlog")], &profile);
     let with = [&check[..], &["--profile", path_str(&profile)]].concat();
     assert!(row_steps(&with).iter().all(|s| *s == 0.5));
     // --rate wins.
@@ -468,7 +463,7 @@ fn a_profile_judges_at_five_rows_a_second_from_six_flights_on_unless_told() {
         "normal_07.tlog",
     ]
     .map(sitl);
-    learn(&logs.each_ref().map(String::as_str), &six);
+    learn_at_two(&logs.each_ref().map(String::as_str), &six);
     let with_six = [&check[..], &["--profile", path_str(&six)]].concat();
     assert!(row_steps(&with_six).iter().all(|s| *s == 0.2));
 }
