@@ -222,9 +222,8 @@ impl Judge {
     /// [`DEFAULT_RATE_HZ`], or what its model (or profile) asks for
     /// ([`Model::default_rows_per_second`]).
     pub fn rows_per_second(&self) -> f64 {
-        self.model().map_or(DEFAULT_RATE_HZ, |m| {
-            m.default_rows_per_second(DEFAULT_RATE_HZ)
-        })
+        self.model()
+            .map_or(DEFAULT_RATE_HZ, |m| m.default_rows_per_second())
     }
 
     /// The profile given, if any (whether or not it was set aside).

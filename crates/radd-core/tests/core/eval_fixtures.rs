@@ -110,7 +110,7 @@ fn the_sitl_quads_own_rules_and_model_alert_within_3_s_at_their_default_rate() {
         model: Some(common::builtin_model()),
         ..EngineConfig::default()
     };
-    let rate = Model::builtin().default_rows_per_second(DEFAULT_RATE_HZ);
+    let rate = Model::builtin().default_rows_per_second();
     assert_eq!(rate, DEFAULT_RATE_HZ, "thresholds from held-back flights");
     let report = evaluate("fixtures/manifest.toml", &cfg, rate);
     let mut times = Vec::new();

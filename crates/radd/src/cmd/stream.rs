@@ -37,7 +37,7 @@ pub fn say_slow_rate(requested: Option<f64>, judge: &Judge) {
     let Some(model) = judge.model().filter(|_| requested.is_none()) else {
         return;
     };
-    let rate = model.default_rows_per_second(DEFAULT_RATE_HZ);
+    let rate = model.default_rows_per_second();
     if rate >= DEFAULT_RATE_HZ {
         return;
     }

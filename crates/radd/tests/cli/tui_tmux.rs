@@ -567,8 +567,7 @@ fn judged_crash() -> Vec<radd_core::judge::matrix::Judged> {
         profile: None,
         window: radd_core::judge::window::default_window(),
     };
-    let rate = radd_core::judge::ensemble::Model::builtin()
-        .default_rows_per_second(radd_core::telemetry::DEFAULT_RATE_HZ);
+    let rate = radd_core::judge::ensemble::Model::builtin().default_rows_per_second();
     radd_core::judge::engine::judge_file(
         &common::fixtures().join("sitl/motor_failure_crash_01.tlog"),
         &cfg,

@@ -31,6 +31,7 @@ use super::registry::{Kind, Registry, Scoring};
 use super::scaler::Scaler;
 use super::vote::{Verdict, Vote, VoteConfig};
 use crate::stream::Flight;
+use crate::telemetry::DEFAULT_RATE_HZ;
 use crate::telemetry::row::{Phase, Row};
 use crate::telemetry::span::Span;
 
@@ -546,14 +547,14 @@ impl Model {
     }
 
     /// Rows per second a stream is read at for this model when the user does not say:
-    /// `fast` (radd's default) when its thresholds were set on at least
+    /// radd's [`DEFAULT_RATE_HZ`] when its thresholds were set on at least
     /// [`FAST_MIN_CALIBRATION_FLIGHTS`] held-back flights (and it was not learnt on
     /// shorter rows still), else the rate it was learnt at.
-    pub fn default_rows_per_second(&self, fast: f64) -> f64 {
+    pub fn default_rows_per_second(&self) -> f64 {
         if self.provenance.calibration_flights.len() < FAST_MIN_CALIBRATION_FLIGHTS {
             self.rows_per_second()
         } else {
-            self.rows_per_second().max(fast)
+            self.rows_per_second().max(DEFAULT_RATE_HZ)
         }
     }
 
