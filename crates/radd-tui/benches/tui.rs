@@ -99,6 +99,7 @@ fn judge(row: Row) -> Judged {
             distance: throttle - 85.0,
             severity: radd_core::judge::severity::Severity::Warning,
             text: format!("throttle {throttle:.0} % above 85 % while ON MISSION"),
+            at_once: false,
         }]
     } else {
         Vec::new()

@@ -16,8 +16,8 @@ use radd_core::judge::ensemble::Model;
 use radd_core::judge::matrix::{Cell, Judged};
 use radd_core::judge::signals::{self, DEFAULT_HALF_WIDTH_S, PlotId, Signals};
 use radd_core::judge::window::{
-    Alert, AlertKind, Change, MAX_WINDOW, Window, WindowConfig, alerts_over, hysteresis_at,
-    summarise,
+    Alert, AlertKind, Change, MAX_WINDOW, Verdict, Window, WindowConfig, alerts_over,
+    hysteresis_at, raises_at_once, summarise,
 };
 use radd_core::source::live::{LinkHandle, LinkStatus};
 use radd_core::telemetry::Phase;
@@ -200,6 +200,8 @@ struct Flag {
     t: f64,
     phase: Phase,
     cell: Cell,
+    /// The row raises its alert without the window ([`raises_at_once`]).
+    at_once: bool,
     /// The row's reasons (rule ids, model names) as indices into `App::reason_names`;
     /// empty, and unallocated, for rows that are not anomalous.
     reasons: Box<[u32]>,
@@ -464,6 +466,7 @@ impl App {
             t: j.row.t,
             phase: j.row.phase,
             cell: j.decision.cell,
+            at_once: raises_at_once(&j),
             reasons,
         };
         self.anomalous += usize::from(flag.cell.anomalous());
@@ -526,7 +529,13 @@ impl App {
             self.flags.iter().map(|f| {
                 let r = &flat[offset..offset + f.reasons.len()];
                 offset += f.reasons.len();
-                (f.t, f.phase, f.cell.anomalous(), r)
+                Verdict {
+                    t: f.t,
+                    phase: f.phase,
+                    anomalous: f.cell.anomalous(),
+                    at_once: f.at_once,
+                    reasons: r,
+                }
             }),
         );
         // The silence alerts of rows still kept, in onset order with the window's.
@@ -1743,6 +1752,7 @@ mod tests {
                     distance: 0.5,
                     severity: Severity::Warning,
                     text: "roll too far".into(),
+                    at_once: false,
                 });
             }
             j.decision.votes.push(Vote {

@@ -40,6 +40,12 @@ impl Variant {
         }
     }
 
+    /// Whether the row raises the variant's alert at once: only a variant that judges by
+    /// the rules sees the rules that do.
+    fn at_once(&self, j: &Judged) -> bool {
+        matches!(self, Variant::Full | Variant::RulesOnly) && window::raises_at_once(j)
+    }
+
     /// What the variant names as the reasons of a row, for alerts.
     fn reasons<'a>(&self, j: &'a Judged) -> Vec<&'a str> {
         match self {
@@ -169,9 +175,13 @@ pub fn score_flight(
     let reasons: Vec<Vec<&str>> = rows.iter().map(|j| variant.reasons(j)).collect();
     let alerts = window::alerts_over(
         window,
-        rows.iter()
-            .zip(&reasons)
-            .map(|(j, r)| (j.row.t, j.row.phase, variant.flags(j), r.as_slice())),
+        rows.iter().zip(&reasons).map(|(j, r)| window::Verdict {
+            t: j.row.t,
+            phase: j.row.phase,
+            anomalous: variant.flags(j),
+            at_once: variant.at_once(j),
+            reasons: r.as_slice(),
+        }),
     );
     let end_of_log = rows.last().map_or(0.0, |j| j.row.t + period);
     let overlaps = |a: &Alert, w: &FaultWindow| {

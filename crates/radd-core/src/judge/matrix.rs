@@ -21,6 +21,10 @@ pub struct Violation {
     pub severity: Severity,
     /// The rule's sentence filled in, e.g. "throttle 12 % below 31 % while ON MISSION".
     pub text: String,
+    /// The rule raises its alert at once when broken while armed; the alert, not the
+    /// row, is where a reader sees that.
+    #[serde(skip)]
+    pub at_once: bool,
 }
 
 impl From<&crate::judge::rules::Violation> for Violation {
@@ -33,6 +37,7 @@ impl From<&crate::judge::rules::Violation> for Violation {
             distance: v.distance,
             severity: v.severity,
             text: v.sentence.clone(),
+            at_once: v.at_once,
         }
     }
 }

@@ -750,6 +750,7 @@ mod tests {
             distance: (value - bound).abs(),
             severity,
             text: String::new(),
+            at_once: false,
         }
     }
 

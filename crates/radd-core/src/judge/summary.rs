@@ -501,6 +501,7 @@ mod tests {
             distance: (value - bound).abs(),
             severity,
             text: String::new(),
+            at_once: false,
         }
     }
 

@@ -309,10 +309,33 @@ impl SeverityFilter {
     }
 }
 
+/// One row's verdict as the window counts it, without the judged row: what `eval` and
+/// the TUI keep of each row to recompute alerts ([`alerts_over`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Verdict<'a> {
+    pub t: f64,
+    pub phase: Phase,
+    pub anomalous: bool,
+    /// The row raises the alert without waiting for the window ([`raises_at_once`]).
+    pub at_once: bool,
+    /// The rule ids and model names that flagged it.
+    pub reasons: &'a [&'a str],
+}
+
+/// Whether a judged row raises its alert at once: armed, it broke a rule marked
+/// `at_once` (a verdict the autopilot made itself, [`Rule::at_once`]).
+///
+/// [`Rule::at_once`]: crate::judge::rules::Rule::at_once
+pub fn raises_at_once(j: &Judged) -> bool {
+    j.row.armed == Some(true) && j.decision.violations.iter().any(|v| v.at_once)
+}
+
 #[derive(Debug, Clone)]
 struct Slot {
     t: f64,
     anomalous: bool,
+    /// The row raises the alert without the window ([`raises_at_once`]).
+    at_once: bool,
     phase: Phase,
     reasons: Vec<String>,
     findings: Vec<Finding>,
@@ -445,32 +468,29 @@ impl Window {
         self.open.as_ref()
     }
 
-    /// Feeds one row's verdict; `reasons` are the rule ids and model names that flagged it.
-    /// An alert raised from bare verdicts has no summary and is a warning.
-    pub fn push(
-        &mut self,
-        t: f64,
-        phase: Phase,
-        anomalous: bool,
-        reasons: &[&str],
-    ) -> Option<Change> {
+    /// Feeds one row's bare verdict. An alert raised from bare verdicts has no summary
+    /// and is a warning.
+    pub fn push(&mut self, v: Verdict<'_>) -> Option<Change> {
         self.push_slot(Slot {
-            t,
-            anomalous,
-            phase,
-            reasons: reasons.iter().map(|r| (*r).to_string()).collect(),
+            t: v.t,
+            anomalous: v.anomalous,
+            at_once: v.at_once,
+            phase: v.phase,
+            reasons: v.reasons.iter().map(|r| (*r).to_string()).collect(),
             findings: Vec::new(),
             texts: Vec::new(),
         })
     }
 
     /// Feeds one judged row: its alert, if it raises one, says in words why and is as
-    /// serious as its most serious reason.
+    /// serious as its most serious reason. An armed row that breaks an `at_once` rule
+    /// raises the alert without waiting for the window, and keeps it open.
     pub fn push_judged(&mut self, j: &Judged) -> Option<Change> {
         let anomalous = j.decision.anomalous();
         self.push_slot(Slot {
             t: j.row.t,
             anomalous,
+            at_once: raises_at_once(j),
             phase: j.row.phase,
             reasons: j
                 .decision
@@ -488,7 +508,7 @@ impl Window {
     }
 
     fn push_slot(&mut self, slot: Slot) -> Option<Change> {
-        let (t, phase, anomalous) = (slot.t, slot.phase, slot.anomalous);
+        let (t, phase, anomalous, at_once) = (slot.t, slot.phase, slot.anomalous, slot.at_once);
         self.anomalous += usize::from(anomalous);
         self.slots.push_back(slot);
         if self.slots.len() > self.config.length {
@@ -503,8 +523,9 @@ impl Window {
         let newest = self.slots.back()?;
         match self.open.as_mut() {
             Some(alert) => {
-                // The row that clears the alert is not part of it.
-                if share < self.config.threshold - self.config.hysteresis {
+                // The row that clears the alert is not part of it; a row that would raise
+                // it at once keeps it open.
+                if share < self.config.threshold - self.config.hysteresis && !at_once {
                     let mut done = self.open.take()?;
                     done.end = Some(t);
                     return Some(Change::Cleared(done));
@@ -520,7 +541,7 @@ impl Window {
                 sync_summary(alert, &self.summary);
                 None
             }
-            None if share >= self.config.threshold && anomalous => {
+            None if anomalous && (share >= self.config.threshold || at_once) => {
                 // The alert is about every anomalous row of the window that raised it.
                 let first = self
                     .slots
@@ -610,12 +631,12 @@ fn count_reasons(map: &mut BTreeMap<String, usize>, reasons: &[&str]) {
 /// possibly open.
 pub fn alerts_over<'a>(
     config: WindowConfig,
-    rows: impl IntoIterator<Item = (f64, Phase, bool, &'a [&'a str])>,
+    rows: impl IntoIterator<Item = Verdict<'a>>,
 ) -> Vec<Alert> {
     let mut w = Window::new(config);
     let mut out = Vec::new();
-    for (t, phase, anomalous, reasons) in rows {
-        if let Some(Change::Cleared(a)) = w.push(t, phase, anomalous, reasons) {
+    for v in rows {
+        if let Some(Change::Cleared(a)) = w.push(v) {
             out.push(a);
         }
     }
@@ -631,12 +652,23 @@ mod tests {
         WindowConfig::new(n, t, h).expect("valid")
     }
 
+    /// A verdict that waits for the window.
+    fn verdict<'a>(t: f64, phase: Phase, anomalous: bool, reasons: &'a [&'a str]) -> Verdict<'a> {
+        Verdict {
+            t,
+            phase,
+            anomalous,
+            at_once: false,
+            reasons,
+        }
+    }
+
     fn run(config: WindowConfig, seq: &[bool]) -> Vec<Alert> {
         alerts_over(
             config,
             seq.iter()
                 .enumerate()
-                .map(|(i, &a)| (i as f64, Phase::OnMission, a, &[][..])),
+                .map(|(i, &a)| verdict(i as f64, Phase::OnMission, a, &[])),
         )
     }
 
@@ -702,16 +734,14 @@ mod tests {
     fn alert_collects_phases_and_reasons() {
         let mut w = Window::new(cfg(2, 0.5, 0.0));
         assert!(matches!(
-            w.push(0.0, Phase::OnMission, true, &["R1"]),
+            w.push(verdict(0.0, Phase::OnMission, true, &["R1"])),
             Some(Change::Raised(_))
         ));
-        w.push(1.0, Phase::ReturnToOrigin, true, &["R1", "lof"]);
-        let Some(Change::Cleared(a)) = w.push(2.0, Phase::ReturnToOrigin, false, &[]).or(w.push(
-            3.0,
-            Phase::Landing,
-            false,
-            &[],
-        )) else {
+        w.push(verdict(1.0, Phase::ReturnToOrigin, true, &["R1", "lof"]));
+        let Some(Change::Cleared(a)) = w
+            .push(verdict(2.0, Phase::ReturnToOrigin, false, &[]))
+            .or(w.push(verdict(3.0, Phase::Landing, false, &[])))
+        else {
             panic!("cleared")
         };
         assert_eq!(a.phases, vec![Phase::OnMission, Phase::ReturnToOrigin]);
@@ -722,14 +752,70 @@ mod tests {
     #[test]
     fn a_raised_alert_names_every_anomalous_row_of_its_window() {
         let mut w = Window::new(cfg(3, 0.6, 0.0));
-        assert_eq!(w.push(0.0, Phase::Takeoff, true, &["R1"]), None);
-        assert_eq!(w.push(1.0, Phase::Takeoff, false, &[]), None);
-        let Some(Change::Raised(a)) = w.push(2.0, Phase::OnMission, true, &["lof"]) else {
+        assert_eq!(w.push(verdict(0.0, Phase::Takeoff, true, &["R1"])), None);
+        assert_eq!(w.push(verdict(1.0, Phase::Takeoff, false, &[])), None);
+        let Some(Change::Raised(a)) = w.push(verdict(2.0, Phase::OnMission, true, &["lof"])) else {
             panic!("raised")
         };
         assert_eq!((a.onset, a.start, a.rows), (0.0, 2.0, 3));
         assert_eq!(a.phases, vec![Phase::Takeoff, Phase::OnMission]);
         assert_eq!(a.reasons.keys().collect::<Vec<_>>(), vec!["R1", "lof"]);
+    }
+
+    #[test]
+    fn a_row_that_raises_at_once_needs_no_window_and_keeps_its_alert_open() {
+        let mut w = Window::new(cfg(10, 0.6, 0.3));
+        assert_eq!(w.push(verdict(0.0, Phase::OnMission, false, &[])), None);
+        let urgent = Verdict {
+            at_once: true,
+            ..verdict(0.2, Phase::OnMission, true, &["domain.baro-healthy"])
+        };
+        let Some(Change::Raised(a)) = w.push(urgent) else {
+            panic!("raised by the first anomalous row of ten")
+        };
+        assert_eq!((a.onset, a.start), (0.2, 0.2));
+        // Two rows of ten are under the hysteresis; the condition holding keeps it open.
+        assert_eq!(w.push(Verdict { t: 0.4, ..urgent }), None);
+        let Some(Change::Cleared(a)) = w.push(verdict(0.6, Phase::OnMission, false, &[])) else {
+            panic!("cleared once no row holds it open and the share is low")
+        };
+        assert_eq!(a.reasons.get("domain.baro-healthy"), Some(&2));
+    }
+
+    #[test]
+    fn only_an_armed_row_raises_at_once() {
+        use crate::judge::matrix::{Cell, Decision, Violation};
+        use crate::telemetry::Row;
+        let judged = |armed: Option<bool>, at_once: bool| {
+            let mut row = Row::empty(1.0);
+            row.armed = armed;
+            Judged {
+                row,
+                decision: Decision {
+                    cell: Cell::RuleBroken,
+                    violations: vec![Violation {
+                        rule: "domain.baro-healthy".into(),
+                        subject: "baro_healthy".into(),
+                        value: 0.0,
+                        bound: 1.0,
+                        distance: 1.0,
+                        severity: Severity::Critical,
+                        text: String::new(),
+                        at_once,
+                    }],
+                    rules_checked: 1,
+                    rules_not_checked: 0,
+                    votes: Vec::new(),
+                    ensemble_anomalous: false,
+                    not_scored: None,
+                },
+            }
+        };
+        assert!(raises_at_once(&judged(Some(true), true)));
+        // Sensors settle on the ground after boot; no one is at risk there yet.
+        assert!(!raises_at_once(&judged(Some(false), true)));
+        assert!(!raises_at_once(&judged(None, true)));
+        assert!(!raises_at_once(&judged(Some(true), false)));
     }
 
     #[test]
@@ -822,7 +908,7 @@ mod tests {
         );
         assert_eq!(w.clear_now(AlertKind::Silence, "HEARTBEAT", 40.0), None);
         // The sliding window is not touched by it.
-        assert_eq!(w.push(41.0, Phase::OnMission, false, &[]), None);
+        assert_eq!(w.push(verdict(41.0, Phase::OnMission, false, &[])), None);
         let Some(Change::Cleared(a)) = w.clear_now(AlertKind::Silence, "ATTITUDE", 41.5) else {
             panic!("cleared when the last condition ends")
         };

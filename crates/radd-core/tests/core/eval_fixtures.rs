@@ -43,10 +43,10 @@ fn evaluate(manifest: &str, cfg: &EngineConfig, rate: f64) -> Report {
 /// for and the winds need what a vehicle's own profile learns.
 fn seen_by_defaults(kind: FaultKind) -> Option<f64> {
     match kind {
-        FaultKind::MotorFailure
-        | FaultKind::MotorFailureCrash
-        | FaultKind::BaroFailure
-        | FaultKind::BatterySag => Some(2.0),
+        FaultKind::MotorFailure | FaultKind::MotorFailureCrash | FaultKind::BatterySag => Some(2.0),
+        // The autopilot reports the barometers unhealthy, which alerts at once: within
+        // the next SYS_STATUS (2 Hz in the fixtures) and the row that carries it.
+        FaultKind::BaroFailure => Some(0.7),
         FaultKind::Oscillation => Some(3.0),
         _ => None,
     }

@@ -48,6 +48,7 @@ fn violation(row: &Row, field: Field, bound: f64, rule: &str) -> Violation {
             field.name(),
             row.phase.name()
         ),
+        at_once: false,
     }
 }
 

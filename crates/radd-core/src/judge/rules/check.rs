@@ -19,6 +19,8 @@ pub struct Violation {
     pub distance: f64,
     pub direction: Direction,
     pub severity: Severity,
+    /// The rule raises its alert at once when broken while armed ([`Rule::at_once`]).
+    pub at_once: bool,
     /// For a person: "throttle 12 % below 31 % while ON MISSION".
     pub sentence: String,
     /// Index of the rule in [`super::RuleSet::rules`].
@@ -389,6 +391,7 @@ fn violation(
         distance,
         direction,
         severity: rule.severity,
+        at_once: rule.at_once,
         // Files with control characters in a sentence are refused when read; a rule made
         // in code gets the same protection here, before any terminal sees it.
         sentence: crate::text::sanitize(&sentence),

@@ -9,6 +9,7 @@
 //! max = 100.0
 //! when = { armed = true }          # optional guard; field = "baro_present", equals = 1 and vehicles = ["multirotor"] also possible
 //! severity = "warning"             # info | warning | critical
+//! at_once = true                   # optional: broken while armed, it raises its alert without the window
 //! sentence = "{subject} {distance} {unit} {direction} {bound} {unit}{while}"   # optional
 //! domain = { by = "radd maintainers", why = "…" }    # or mined = { rows, flights, support, confidence }
 //! ```
@@ -110,6 +111,8 @@ struct RawRule {
     below: Option<Spanned<f64>>,
     when: Option<Spanned<RawGuard>>,
     severity: Severity,
+    #[serde(default)]
+    at_once: bool,
     sentence: Option<Spanned<String>>,
     mined: Option<Spanned<RawMined>>,
     domain: Option<RawDomain>,
@@ -521,6 +524,7 @@ fn rule_from_raw(
         condition,
         guard,
         severity: r.severity,
+        at_once: r.at_once,
         sentence: r.sentence.map(Spanned::into_inner),
         provenance,
         origin: format!("{}:{line}", cx.name),
@@ -560,5 +564,22 @@ mod tests {
         assert_eq!(d.len(), 1, "{d:?}");
         assert_eq!(d[0].line, 7, "{d:?}");
         assert!(d[0].message.contains("U+001B"), "{}", d[0].message);
+    }
+
+    #[test]
+    fn at_once_is_off_unless_a_rule_says_so_and_must_be_a_boolean() {
+        let rule = |extra: &str| {
+            format!(
+                "[[rule]]\nid = \"x\"\nscope = \"universal\"\nfield = \"baro_healthy\"\n\
+                 equals = 1\nseverity = \"critical\"\n{extra}domain = {{ by = \"t\", why = \"t\" }}\n"
+            )
+        };
+        let at_once = |text: &str| parse("r.toml", text).ok().map(|r| r[0].at_once);
+        assert_eq!(at_once(&rule("")), Some(false));
+        assert_eq!(at_once(&rule("at_once = true\n")), Some(true));
+        let Err(RuleFileError::Invalid(d)) = parse("r.toml", &rule("at_once = \"yes\"\n")) else {
+            panic!("refused")
+        };
+        assert_eq!(d[0].line, 7, "{d:?}");
     }
 }

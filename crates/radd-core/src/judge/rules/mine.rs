@@ -510,6 +510,7 @@ pub fn mine(flights: &[Flight], config: &MineConfig, command: &str) -> Mined {
                 },
                 guard: Guard::default(),
                 severity: Severity::Warning,
+                at_once: false,
                 sentence: None,
                 provenance: Provenance::Mined {
                     source: source.clone(),

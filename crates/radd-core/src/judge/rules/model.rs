@@ -228,6 +228,10 @@ pub struct Rule {
     pub condition: Condition,
     pub guard: Guard,
     pub severity: Severity,
+    /// A row that breaks the rule while armed raises its alert at once, without waiting
+    /// for the window: for verdicts the autopilot has already made itself (a sensor it
+    /// reports unhealthy), where one reading is the evidence and not a jolt.
+    pub at_once: bool,
     /// Template of the sentence shown when the rule is broken; `None` uses
     /// [`DEFAULT_SENTENCE`]. Placeholders: see [`PLACEHOLDERS`].
     pub sentence: Option<String>,
