@@ -13,7 +13,8 @@ use radd_core::telemetry::DEFAULT_RATE_HZ;
 
 use crate::common::{builtin_model, root};
 
-fn first_alert(file: &str, quad_rules: bool) -> Alert {
+/// The flight's first alert as it was raised, and as it stood when it ended.
+fn first_alert(file: &str, quad_rules: bool) -> (Alert, Alert) {
     let cfg = if quad_rules {
         EngineConfig {
             rules: vec![
@@ -32,16 +33,21 @@ fn first_alert(file: &str, quad_rules: bool) -> Alert {
         length: window::default_rows_at(DEFAULT_RATE_HZ),
         ..window::default_window()
     });
-    rows.iter()
-        .find_map(|j| match w.push_judged(j) {
-            Some(Change::Raised(a)) => Some(a),
-            _ => None,
-        })
-        .unwrap_or_else(|| panic!("{file}: no alert"))
+    let mut raised = None;
+    for j in &rows {
+        match (w.push_judged(j), &raised) {
+            (Some(Change::Raised(a)), None) => raised = Some(a),
+            (Some(Change::Cleared(a)), Some(r)) => return (r.clone(), a),
+            _ => {}
+        }
+    }
+    let raised = raised.unwrap_or_else(|| panic!("{file}: no alert"));
+    let open = w.finish_all().into_iter().next().expect("still open");
+    (raised, open)
 }
 
 fn says(file: &str, quad_rules: bool, severity: Severity, summary: &[&str]) {
-    let a = first_alert(file, quad_rules);
+    let (a, _) = first_alert(file, quad_rules);
     assert_eq!(
         (
             a.severity,
@@ -59,18 +65,27 @@ fn a_motor_failure_names_the_attitude_lost_and_the_saturated_motor() {
         false,
         Severity::Critical,
         &[
-            "roll 65° off the 21° commanded",
+            "roll 37° off the 6° commanded",
             "motor 1 at 95 % output, lowest 15 %",
         ],
     );
+    // The hexa's lost attitude alerts before its motors are told apart; by the time
+    // the alert ends they are.
+    let hexa = "sitl-frames/f_hexa_motor_failure_01.tlog";
     says(
-        "sitl-frames/f_hexa_motor_failure_01.tlog",
+        hexa,
         false,
         Severity::Critical,
-        &[
-            "pitch 38° off the 19° commanded",
-            "motor 1 at 95 % output, lowest 15 %",
+        &["pitch 21° off the 7° commanded"],
+    );
+    let (_, ended) = first_alert(hexa, false);
+    assert_eq!(
+        ended.summary,
+        [
+            "pitch 66° off the -1° commanded",
+            "motor 1 at 95 % output, lowest 15 %"
         ],
+        "{hexa}"
     );
 }
 
@@ -101,6 +116,13 @@ fn a_sagging_battery_is_told_per_cell_against_its_current() {
 
 #[test]
 fn a_degraded_actuator_names_the_roll_rate_and_the_servo() {
+    // The defaults see the quad thrown off its roll target by its weak motor.
+    says(
+        "sitl/actuator_degraded_01.tlog",
+        false,
+        Severity::Critical,
+        &["roll 22° off the -26° commanded"],
+    );
     says(
         "sitl/actuator_degraded_01.tlog",
         true,

@@ -50,7 +50,7 @@ fn the_config_file_sets_what_the_flags_do_not() {
         ["raised", "cleared"]
     );
     let stdout = String::from_utf8(out.stdout).unwrap();
-    assert!(stdout.starts_with("ALERT raised at 1:19.4"), "{stdout}");
+    assert!(stdout.starts_with("ALERT raised at 1:18.8"), "{stdout}");
 
     // A flag wins over the file: the log goes where the flag says, not to the file's.
     let flag_log = dir.path().join("from-flag.jsonl");
@@ -69,9 +69,13 @@ fn the_config_file_sets_what_the_flags_do_not() {
         "appended to only by the first run"
     );
 
-    // Judging settings come from the file too: a window no flight can fill raises nothing.
+    // Judging settings come from the file too: a window no flight can fill raises nothing
+    // (on a flight whose alert waits for the window: the sagging pack, where no rule
+    // alerts at once).
+    let sag = "fixtures/sitl-frames/f_quad4s_battery_sag_01.tlog";
+    assert_eq!(watch(&[sag]).status.code(), Some(1));
     std::fs::write(&cfg, "window = 10000\nthreshold = 1.0\n").unwrap();
-    let out = watch(&[FAULT_FLIGHT, "--config", cfg.to_str().unwrap()]);
+    let out = watch(&[sag, "--config", cfg.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
 }
 
