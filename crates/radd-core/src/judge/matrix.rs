@@ -21,8 +21,8 @@ pub struct Violation {
     pub severity: Severity,
     /// The rule's sentence filled in, e.g. "throttle 12 % below 31 % while ON MISSION".
     pub text: String,
-    /// The rule raises its alert at once when broken while armed; the alert, not the
-    /// row, is where a reader sees that.
+    /// The rule raises its alert at once when broken while armed. Not in the JSON: it is
+    /// the rule's property, written in its file, not the row's.
     #[serde(skip)]
     pub at_once: bool,
 }

@@ -323,7 +323,7 @@ pub struct Verdict<'a> {
 }
 
 /// Whether a judged row raises its alert at once: armed, it broke a rule marked
-/// `at_once` (a verdict the autopilot made itself, [`Rule::at_once`]).
+/// `at_once`, evidence that one reading cannot make ([`Rule::at_once`]).
 ///
 /// [`Rule::at_once`]: crate::judge::rules::Rule::at_once
 pub fn raises_at_once(j: &Judged) -> bool {
@@ -459,7 +459,7 @@ impl Window {
     }
 
     /// Share of anomalous rows among the last `length` (rows not yet seen count as normal,
-    /// so a single anomalous first row cannot raise an alert on its own).
+    /// so a single anomalous first row raises an alert only if it alerts at once).
     pub fn share(&self) -> f64 {
         self.anomalous as f64 / self.config.length as f64
     }

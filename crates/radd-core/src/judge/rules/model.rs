@@ -229,8 +229,9 @@ pub struct Rule {
     pub guard: Guard,
     pub severity: Severity,
     /// A row that breaks the rule while armed raises its alert at once, without waiting
-    /// for the window: for verdicts the autopilot has already made itself (a sensor it
-    /// reports unhealthy), where one reading is the evidence and not a jolt.
+    /// for the window: for evidence that one reading cannot make, such as a sensor the
+    /// autopilot itself reports unhealthy, or an attitude off its target for a whole
+    /// second.
     pub at_once: bool,
     /// Template of the sentence shown when the rule is broken; `None` uses
     /// [`DEFAULT_SENTENCE`]. Placeholders: see [`PLACEHOLDERS`].
