@@ -26,8 +26,8 @@ pub const FORMAT: &str = "radd-profile";
 /// The profile file version this radd reads and writes.
 pub const FORMAT_VERSION: u64 = 1;
 /// Rows per second `radd learn` reads flights at unless told otherwise, and so the
-/// length of the row a profile judges. Learnt on 5 rows/s and judged with a 2-s window, the frames'
-/// profiles raised 8 alerts on their normal flights against 1 at 1 row/s
+/// length of the row a profile judges. Learnt on 5 rows/s and judged with a 2-s window,
+/// the frames' profiles raised 8 alerts on their normal flights against 1 at 1 row/s
 /// (docs/guide/profiles.md): adjacent short rows are alike, so a window of them is fewer
 /// independent votes than its length says, and the ranges mined break on their noise.
 pub const LEARN_RATE_HZ: f64 = 1.0;

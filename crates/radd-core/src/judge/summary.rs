@@ -336,8 +336,8 @@ fn phrase(f: Field, v: &Violation, row: &Row) -> String {
         }
         Field::ClipRate => format!("accelerometers clipping {:.0} times a second", v.value),
         Field::RateSwing => format!(
-            "roll and pitch rates swinging {:.0}°/s",
-            v.value.to_degrees()
+            "roll and pitch rates swinging {}",
+            with_unit(v.value, f.info().unit)
         ),
         Field::EkfVelVariance
         | Field::EkfPosHorizVariance
