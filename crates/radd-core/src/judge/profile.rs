@@ -73,12 +73,9 @@ pub struct Profile {
 /// Why a profile could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ProfileError {
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    // Each cause is part of the message, not a separate source, so it is printed once.
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
     #[error("{}: not a radd profile: bad JSON at line {line}, column {column}: {what}", path.display())]
     Json {
         path: PathBuf,
@@ -93,14 +90,10 @@ pub enum ProfileError {
         path.display()
     )]
     Version { path: PathBuf, found: u64 },
-    #[error("{}: the profile's rules: {source}", path.display())]
-    Rules {
-        path: PathBuf,
-        #[source]
-        source: RuleFileError,
-    },
+    #[error("{}: the profile's rules: {err}", path.display())]
+    Rules { path: PathBuf, err: RuleFileError },
     #[error("the profile's model: {0}")]
-    Model(#[source] ModelError),
+    Model(ModelError),
 }
 
 /// Why a profile could not be learnt.
@@ -252,9 +245,9 @@ impl Profile {
     /// model are invalid.
     pub fn load(path: &Path) -> Result<Profile, ProfileError> {
         let text = crate::files::read_capped(path, crate::files::MAX_MODEL_BYTES, "a profile file")
-            .map_err(|source| ProfileError::Io {
+            .map_err(|err| ProfileError::Io {
                 path: path.to_path_buf(),
-                source,
+                err,
             })?;
         Profile::from_json(&text, path)
     }
@@ -296,7 +289,7 @@ impl Profile {
             serde_json::from_value(value).map_err(|e| format_error(e.to_string()))?;
         let name = path.display().to_string();
         let rules = RuleSet::from_toml_str(&format!("{name} (rules)"), &file.rules)
-            .map_err(|source| ProfileError::Rules { path: p(), source })?;
+            .map_err(|err| ProfileError::Rules { path: p(), err })?;
         let model = Model::from_json(&file.model.to_string(), path).map_err(ProfileError::Model)?;
         Ok(Profile {
             name,
@@ -329,9 +322,9 @@ impl Profile {
     /// # Errors
     /// The model does not serialise, or the file cannot be written.
     pub fn save(&self, path: &Path) -> Result<(), ProfileError> {
-        let io = |source| ProfileError::Io {
+        let io = |err| ProfileError::Io {
             path: path.to_path_buf(),
-            source,
+            err,
         };
         let text = self.to_json().map_err(|e| io(std::io::Error::other(e)))?;
         std::fs::write(path, text).map_err(io)

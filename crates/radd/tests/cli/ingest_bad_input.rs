@@ -141,6 +141,30 @@ fn empty_file_is_an_error() {
 }
 
 #[test]
+fn a_missing_log_rules_model_or_profile_is_named_with_its_cause_said_once() {
+    let log = fixtures().join("sitl/normal_05.tlog");
+    let missing = Path::new("no-such-file.json");
+    for flag in ["", "--rules", "--model", "--profile"] {
+        let mut cmd = crate::radd();
+        cmd.arg("check");
+        if flag.is_empty() {
+            cmd.arg(missing);
+        } else {
+            cmd.arg(&log).arg(flag).arg(missing);
+        }
+        let out = cmd.output().expect("run radd");
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
+        assert!(err.contains("no-such-file.json"), "{flag}: {err}");
+        assert_eq!(
+            err.matches("No such file or directory").count(),
+            1,
+            "{flag}: {err}"
+        );
+    }
+}
+
+#[test]
 fn a_file_that_is_not_a_log_is_an_error() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("notes.txt");

@@ -203,12 +203,9 @@ struct ModelFile {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    // Each cause is part of the message, not a separate source, so it is printed once.
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
     #[error("{}: not a radd model: bad JSON at line {line}, column {column}: {what}", path.display())]
     Json {
         path: PathBuf,
@@ -637,9 +634,9 @@ impl Model {
     }
 
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        std::fs::write(path, self.to_json()).map_err(|source| ModelError::Io {
+        std::fs::write(path, self.to_json()).map_err(|err| ModelError::Io {
             path: path.to_path_buf(),
-            source,
+            err,
         })
     }
 
@@ -651,9 +648,9 @@ impl Model {
     /// A model file whose detectors are in `registry`.
     pub fn load_with(registry: &Registry, path: &Path) -> Result<Model, ModelError> {
         let text = crate::files::read_capped(path, crate::files::MAX_MODEL_BYTES, "a model file")
-            .map_err(|source| ModelError::Io {
+            .map_err(|err| ModelError::Io {
             path: path.to_path_buf(),
-            source,
+            err,
         })?;
         Model::from_json_with(registry, &text, path)
     }

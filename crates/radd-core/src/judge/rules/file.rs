@@ -51,12 +51,9 @@ impl fmt::Display for Diagnostic {
 /// Why rules could not be loaded: every problem found, or the file could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum RuleFileError {
-    #[error("{file}: {source}")]
-    Io {
-        file: String,
-        #[source]
-        source: std::io::Error,
-    },
+    // The I/O error is part of the message, not a separate cause, so it is printed once.
+    #[error("{file}: {err}")]
+    Io { file: String, err: std::io::Error },
     #[error("{}", .0.iter().map(std::string::ToString::to_string).collect::<Vec<_>>().join("\n"))]
     Invalid(Vec<Diagnostic>),
 }
@@ -241,9 +238,9 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<Rule>, RuleFileError> {
 pub fn parse_file(path: &Path) -> Result<Vec<Rule>, RuleFileError> {
     let name = path.display().to_string();
     let text = crate::files::read_capped(path, crate::files::MAX_CONFIG_BYTES, "a rules file")
-        .map_err(|source| RuleFileError::Io {
+        .map_err(|err| RuleFileError::Io {
             file: name.clone(),
-            source,
+            err,
         })?;
     parse(&name, &text)
 }
