@@ -160,10 +160,12 @@ impl RowStream {
                 self.derived.reset();
             }
             let motor_servos = self.assembler.motor_servos();
+            let vehicle = self.assembler.vehicle();
             self.derived.derive(
                 &mut row,
                 motor_servos.as_deref(),
-                self.assembler.vehicle().cells,
+                vehicle.cells,
+                vehicle.angle_max(),
             );
             self.tracker.update(&mut row);
             self.ready.push_back(Item::Row(Box::new(row)));

@@ -369,6 +369,13 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
+    /// The lean limit, radians, from ANGLE_MAX (centidegrees) when the log carried it.
+    pub fn angle_max(&self) -> Option<f64> {
+        self.params
+            .get("ANGLE_MAX")
+            .map(|centideg| (centideg / 100.0).to_radians())
+    }
+
     /// The `MAV_TYPE` as a name without its prefix ("QUADROTOR").
     pub fn mav_type_name(&self) -> Option<String> {
         let t = MavType::from_u8(self.mav_type?)?;

@@ -163,7 +163,7 @@ impl Component {
             | F::MissionSeq
             | F::MissionTotal
             | F::MissionReached => Component::Navigation,
-            F::WindSpeed | F::WindDirection => Component::Wind,
+            F::WindSpeed | F::WindDirection | F::WindLean => Component::Wind,
             F::Chan1Raw | F::Chan2Raw | F::Chan3Raw | F::Chan4Raw => Component::RcInput,
             F::MessageRate => Component::Link,
             F::EkfFlags | F::Landed | F::PreArmError => Component::Other,

@@ -19,6 +19,7 @@ pub const DERIVED: &[Field] = &[
     Field::VoltsPerCell,
     Field::CellSag,
     Field::ClipRate,
+    Field::WindLean,
 ];
 
 /// The derived fields that also depend on earlier rows (a fit over the flight, a
@@ -30,6 +31,14 @@ pub const FROM_EARLIER_ROWS: &[Field] = &[Field::CellSag, Field::ClipRate];
 /// are shown as a share of it.
 const PWM_MIN_US: f64 = 1000.0;
 const PWM_RANGE_US: f64 = 1000.0;
+
+/// ArduCopter's default ANGLE_MAX, radians: the lean limit of a vehicle whose log does not
+/// carry the parameter.
+pub const DEFAULT_ANGLE_MAX: f64 = 30.0 * std::f64::consts::PI / 180.0;
+const GRAVITY: f64 = 9.806_65;
+/// Ground speed below which the vehicle's track has no direction: all the push in the
+/// body's plane is then the air's.
+const TRACK_MIN_SPEED: f64 = 1.0;
 
 /// What the derived fields need besides the row: the vehicle's motors and cells, and the
 /// previous row's clip counters.
@@ -137,9 +146,15 @@ impl Deriver {
     }
 
     /// Fills the derived fields of `row`. `motor_servos` are the servo fields (0-based)
-    /// that drive motors, `cells` the pack's cells in series as the vehicle's identity
-    /// knows them.
-    pub fn derive(&mut self, row: &mut Row, motor_servos: Option<&[usize]>, cells: Option<u8>) {
+    /// that drive motors, `cells` the pack's cells in series and `angle_max` the lean
+    /// limit (radians) as the vehicle's identity knows them.
+    pub fn derive(
+        &mut self,
+        row: &mut Row,
+        motor_servos: Option<&[usize]>,
+        cells: Option<u8>,
+        angle_max: Option<f64>,
+    ) {
         if let (Some(a), Some(t)) = (row.get(Field::Roll), row.get(Field::NavRoll)) {
             set(row, Field::RollError, a - t);
         }
@@ -152,6 +167,12 @@ impl Deriver {
         }
         if let Some(d) = gps_offset(row) {
             set(row, Field::GpsOffset, d);
+        }
+        if let Some(push) = unexplained_push(row) {
+            let limit = angle_max
+                .filter(|a| *a > 0.0 && *a < std::f64::consts::FRAC_PI_2)
+                .unwrap_or(DEFAULT_ANGLE_MAX);
+            set(row, Field::WindLean, push / (GRAVITY * limit.tan()) * 100.0);
         }
         // Disarmed motors sit at their minimum; the spread means nothing then.
         if let (Some(true), Some(servos)) = (row.armed, motor_servos) {
@@ -229,6 +250,49 @@ fn gps_offset(row: &Row) -> Option<f64> {
     let (lat, lon) = (row.get(Field::Lat)?, row.get(Field::Lon)?);
     ((glat != 0.0 || glon != 0.0) && (lat != 0.0 || lon != 0.0))
         .then(|| ground_distance_m(glat, glon, lat, lon))
+}
+
+/// The push (m/s/s) of the air on the vehicle that its own motion does not explain.
+///
+/// A multirotor's thrust is along its body's z axis, so what its accelerometer reads in
+/// the body's plane is aerodynamic force: drag. Drag against the vehicle's own ground
+/// velocity is what flying through still air gives, at any speed and on any airframe;
+/// what is left over (drag across the track, from behind, or while holding still) is air
+/// moving over the ground: wind. An accelerating vehicle tilts its thrust, which the
+/// accelerometer does not see in the body's plane, so acceleration is not mistaken for it.
+fn unexplained_push(row: &Row) -> Option<f64> {
+    let (fx, fy) = (row.get(Field::Accel0X)?, row.get(Field::Accel0Y)?);
+    let ned = [
+        row.get(Field::Vx)?,
+        row.get(Field::Vy)?,
+        row.get(Field::Vz)?,
+    ];
+    let (roll, pitch, yaw) = (
+        row.get(Field::Roll)?,
+        row.get(Field::Pitch)?,
+        row.get(Field::Yaw)?,
+    );
+    let [bx, by] = ned_to_body_plane(ned, roll, pitch, yaw);
+    let speed = bx.hypot(by);
+    let (mut ux, mut uy) = (fx, fy);
+    if speed >= TRACK_MIN_SPEED {
+        let (tx, ty) = (bx / speed, by / speed);
+        let against = (-(fx * tx + fy * ty)).max(0.0);
+        ux += against * tx;
+        uy += against * ty;
+    }
+    Some(ux.hypot(uy))
+}
+
+/// The body-frame x and y of a north-east-down vector, for attitude roll, pitch, yaw
+/// (ArduPilot's Euler angles, applied yaw then pitch then roll).
+fn ned_to_body_plane(v: [f64; 3], roll: f64, pitch: f64, yaw: f64) -> [f64; 2] {
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    let x = cp * cy * v[0] + cp * sy * v[1] - sp * v[2];
+    let y = (sr * sp * cy - cr * sy) * v[0] + (sr * sp * sy + cr * cy) * v[1] + sr * cp * v[2];
+    [x, y]
 }
 
 /// Lowest and highest output of the motors, as a share of their range; `None` unless at
@@ -349,13 +413,13 @@ mod tests {
                 (Field::Servo7, 1900.0),
             ],
         );
-        d.derive(&mut r, Some(&[0, 1, 2, 3]), Some(4));
+        d.derive(&mut r, Some(&[0, 1, 2, 3]), Some(4), None);
         assert_eq!(r.get(Field::MotorMax), Some(100.0));
         assert_eq!(r.get(Field::MotorSpread), Some(60.0));
         // No voltage, no volts per cell.
         assert_eq!(r.get(Field::VoltsPerCell), None);
         let mut idle = row(1.0, &[(Field::Servo1, 1500.0), (Field::Servo2, 0.0)]);
-        d.derive(&mut idle, Some(&[0, 1]), None);
+        d.derive(&mut idle, Some(&[0, 1]), None, None);
         assert_eq!(
             idle.get(Field::MotorSpread),
             None,
@@ -368,7 +432,7 @@ mod tests {
         let mut d = Deriver::default();
         let mut r = row(0.0, &[(Field::Servo1, 1000.0), (Field::Servo2, 1000.0)]);
         r.armed = Some(false);
-        d.derive(&mut r, Some(&[0, 1]), None);
+        d.derive(&mut r, Some(&[0, 1]), None, None);
         assert_eq!(r.get(Field::MotorSpread), None);
     }
 
@@ -376,15 +440,61 @@ mod tests {
     fn clipping_as_a_rate_across_rows_and_not_across_a_break() {
         let mut d = Deriver::default();
         let mut a = row(0.0, &[(Field::Clipping0, 10.0), (Field::Clipping1, 2.0)]);
-        d.derive(&mut a, None, None);
+        d.derive(&mut a, None, None, None);
         assert_eq!(a.get(Field::ClipRate), None);
         let mut b = row(2.0, &[(Field::Clipping0, 14.0), (Field::Clipping1, 4.0)]);
-        d.derive(&mut b, None, None);
+        d.derive(&mut b, None, None, None);
         assert_eq!(b.get(Field::ClipRate), Some(3.0));
         d.reset();
         let mut c = row(3.0, &[(Field::Clipping0, 100.0)]);
-        d.derive(&mut c, None, None);
+        d.derive(&mut c, None, None, None);
         assert_eq!(c.get(Field::ClipRate), None);
+    }
+
+    /// A level vehicle heading east (yaw 90°) at `ve` m/s east, reading `fx`, `fy` m/s/s
+    /// in its body's plane.
+    fn heading_east(ve: f64, fx: f64, fy: f64) -> Row {
+        row(
+            0.0,
+            &[
+                (Field::Accel0X, fx),
+                (Field::Accel0Y, fy),
+                (Field::Accel0Z, -9.8),
+                (Field::Vx, 0.0),
+                (Field::Vy, ve),
+                (Field::Vz, 0.0),
+                (Field::Roll, 0.0),
+                (Field::Pitch, 0.0),
+                (Field::Yaw, 90f64.to_radians()),
+            ],
+        )
+    }
+
+    fn wind_lean(mut r: Row, angle_max: Option<f64>) -> f64 {
+        Deriver::default().derive(&mut r, None, None, angle_max);
+        r.get(Field::WindLean).expect("wind_lean derived")
+    }
+
+    #[test]
+    fn drag_against_the_track_is_still_air_and_drag_across_or_behind_it_is_wind() {
+        let full = 9.806_65 * DEFAULT_ANGLE_MAX.tan();
+        // Flying nose first into still air: all the drag opposes the track.
+        assert!(wind_lean(heading_east(8.0, -3.0, 0.0), None) < 1e-9);
+        // The same drag from the side, and from behind: the air is moving.
+        assert!((wind_lean(heading_east(8.0, 0.0, full / 2.0), None) - 50.0).abs() < 1e-6);
+        assert!((wind_lean(heading_east(8.0, full, 0.0), None) - 100.0).abs() < 1e-6);
+        // Holding still, every push is the air's; against a 45° limit it is a smaller share.
+        assert!((wind_lean(heading_east(0.2, -full, 0.0), None) - 100.0).abs() < 1e-6);
+        let of_45 = wind_lean(heading_east(0.2, -full, 0.0), Some(45f64.to_radians()));
+        assert!(
+            (of_45 - 100.0 * DEFAULT_ANGLE_MAX.tan()).abs() < 1e-6,
+            "{of_45}"
+        );
+        // The track is the velocity seen from the body: heading east, flying north is
+        // flying to the left, so drag pointing right (+y) opposes it.
+        let mut sideways = heading_east(0.0, 0.0, 3.0);
+        sideways.set(Field::Vx, 8.0);
+        assert!(wind_lean(sideways, None) < 1e-9);
     }
 
     /// Volts per cell of a 4S pack with 5 mΩ a cell, at `amps`.
@@ -411,7 +521,7 @@ mod tests {
         let mut t = 0.0;
         let mut step = |d: &mut Deriver, amps: f64, per_cell: f64| {
             let mut r = flying(t, amps, per_cell);
-            d.derive(&mut r, None, Some(4));
+            d.derive(&mut r, None, Some(4), None);
             t += 0.2;
             r.get(Field::CellSag)
         };
@@ -464,7 +574,7 @@ mod tests {
                 (Field::Lon, 0.0),
             ],
         );
-        d.derive(&mut r, None, Some(4));
+        d.derive(&mut r, None, Some(4), None);
         assert!((r.get(Field::RollError).unwrap_or(f64::NAN) - 0.2).abs() < 1e-12);
         assert!((r.get(Field::AccelDisagreement).unwrap_or(f64::NAN) - 5.0).abs() < 1e-9);
         assert!((r.get(Field::GyroDisagreement).unwrap_or(f64::NAN) - 0.5).abs() < 1e-9);

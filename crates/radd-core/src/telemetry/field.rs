@@ -55,9 +55,9 @@ fields! {
     Lon = "lon", "deg", Mean, "longitude of the fused position (GLOBAL_POSITION_INT)";
     AltMsl = "alt_msl", "m", Mean, "altitude above mean sea level (GLOBAL_POSITION_INT)";
     RelativeAlt = "relative_alt", "m", Mean, "altitude above home (GLOBAL_POSITION_INT)";
-    Vx = "vx", "m/s", Mean, "velocity north (GLOBAL_POSITION_INT)";
-    Vy = "vy", "m/s", Mean, "velocity east (GLOBAL_POSITION_INT)";
-    Vz = "vz", "m/s", Mean, "velocity down (GLOBAL_POSITION_INT)";
+    Vx = "vx", "m/s", Mean, "velocity north (GLOBAL_POSITION_INT, DataFlash XKF1)";
+    Vy = "vy", "m/s", Mean, "velocity east (GLOBAL_POSITION_INT, DataFlash XKF1)";
+    Vz = "vz", "m/s", Mean, "velocity down (GLOBAL_POSITION_INT, DataFlash XKF1)";
     NavRoll = "nav_roll", "rad", Mean, "desired roll (NAV_CONTROLLER_OUTPUT)";
     NavPitch = "nav_pitch", "rad", Mean, "desired pitch (NAV_CONTROLLER_OUTPUT)";
     NavBearing = "nav_bearing", "deg", AngleDeg, "current desired heading (NAV_CONTROLLER_OUTPUT)";
@@ -169,6 +169,7 @@ fields! {
     VoltsPerCell = "volts_per_cell", "V", Last, "battery voltage per cell, the cells counted from the resting voltage before arming (derived)";
     CellSag = "cell_sag", "V", Last, "volts per cell below what this flight's pack gave at the same current (derived: the pack fitted over the last minute of flight)";
     ClipRate = "clip_rate", "count/s", Last, "accelerometer clipping events per second, all IMUs (derived from the clip counters)";
+    WindLean = "wind_lean", "%", Mean, "share of the vehicle's lean limit (ANGLE_MAX, 30 degrees unless the log says) that the air takes: the accelerometers' push in the body's plane that does not oppose the vehicle's own ground velocity (derived)";
     RateSwing = "rate_swing", "rad/s", Last, "how far the roll and pitch rates swing: the standard deviation of their samples over the last second, combined (derived)";
 }
 

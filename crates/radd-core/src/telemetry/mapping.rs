@@ -165,6 +165,9 @@ table! {
     DataFlash "POS"."Lng" => Lon * 1.0;
     DataFlash "POS"."Alt" => AltMsl * 1.0;
     DataFlash "POS"."RelHomeAlt" => RelativeAlt * 1.0;
+    DataFlash "XKF1[0]"."VN" => Vx * 1.0;
+    DataFlash "XKF1[0]"."VE" => Vy * 1.0;
+    DataFlash "XKF1[0]"."VD" => Vz * 1.0;
     DataFlash "GPS[0]"."NSats" => SatellitesVisible * 1.0;
     DataFlash "GPS[0]"."Status" => FixType * 1.0;
     DataFlash "GPS[0]"."HDop" => GpsEph * 1.0;
