@@ -339,6 +339,10 @@ fn phrase(f: Field, v: &Violation, row: &Row) -> String {
             "roll and pitch rates swinging {}",
             with_unit(v.value, f.info().unit)
         ),
+        Field::WindLean => format!(
+            "wind takes {} of the vehicle's lean limit",
+            with_unit(v.value, f.info().unit)
+        ),
         Field::EkfVelVariance
         | Field::EkfPosHorizVariance
         | Field::EkfPosVertVariance

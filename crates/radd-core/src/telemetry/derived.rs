@@ -39,6 +39,10 @@ const GRAVITY: f64 = 9.806_65;
 /// Ground speed below which the vehicle's track has no direction: all the push in the
 /// body's plane is then the air's.
 const TRACK_MIN_SPEED: f64 = 1.0;
+/// Total specific force, in g, past which something besides thrust and air pushes the
+/// vehicle: level flight reads 1 g and a lean at a 30° limit 1.15 g, while a touch-down
+/// or an impact with the ground reads 2–3 g (the real quad's landing, the SITL crash).
+const CONTACT_G: f64 = 1.5;
 
 /// What the derived fields need besides the row: the vehicle's motors and cells, and the
 /// previous row's clip counters.
@@ -260,8 +264,14 @@ fn gps_offset(row: &Row) -> Option<f64> {
 /// what is left over (drag across the track, from behind, or while holding still) is air
 /// moving over the ground: wind. An accelerating vehicle tilts its thrust, which the
 /// accelerometer does not see in the body's plane, so acceleration is not mistaken for it.
+/// A row that reads the ground's push as well (a touch-down, an impact) says nothing of
+/// the air.
 fn unexplained_push(row: &Row) -> Option<f64> {
     let (fx, fy) = (row.get(Field::Accel0X)?, row.get(Field::Accel0Y)?);
+    let fz = row.get(Field::Accel0Z)?;
+    if fx.hypot(fy).hypot(fz) > CONTACT_G * GRAVITY {
+        return None;
+    }
     let ned = [
         row.get(Field::Vx)?,
         row.get(Field::Vy)?,
@@ -495,6 +505,11 @@ mod tests {
         let mut sideways = heading_east(0.0, 0.0, 3.0);
         sideways.set(Field::Vx, 8.0);
         assert!(wind_lean(sideways, None) < 1e-9);
+        // Hitting the ground is not wind.
+        let mut impact = heading_east(0.0, 18.0, -12.0);
+        impact.set(Field::Accel0Z, -0.6);
+        Deriver::default().derive(&mut impact, None, None, None);
+        assert_eq!(impact.get(Field::WindLean), None);
     }
 
     /// Volts per cell of a 4S pack with 5 mΩ a cell, at `amps`.

@@ -150,6 +150,31 @@ fn strong_wind_names_the_shaking_and_the_ensemble() {
 }
 
 #[test]
+fn the_defaults_name_a_strong_wind_by_the_lean_it_takes() {
+    let (raised, ended) = first_alert("sitl-frames/f_y6_wind_strong_01.tlog", false);
+    assert_eq!(raised.severity, Severity::Warning);
+    assert_eq!(
+        raised.summary,
+        ["wind takes 78 % of the vehicle's lean limit"],
+        "the Y6 in a 19 m/s wind"
+    );
+    assert!(
+        ended
+            .summary
+            .iter()
+            .any(|s| s.starts_with("wind takes 99 %")),
+        "{:?}",
+        ended.summary
+    );
+    says(
+        "sitl/wind_strong_01.tlog",
+        false,
+        Severity::Warning,
+        &["wind takes 70 % of the vehicle's lean limit"],
+    );
+}
+
+#[test]
 fn an_oscillating_tune_names_the_swinging_rates() {
     says(
         "sitl-frames/f_quadx4s_oscillation_01.tlog",

@@ -51,6 +51,9 @@ fn seen_by_defaults(kind: FaultKind, frame: Option<&str>) -> Option<f64> {
         // the next SYS_STATUS (2 Hz in the fixtures) and the row that carries it.
         FaultKind::BaroFailure => Some(0.7),
         FaultKind::Oscillation => Some(3.0),
+        // A wind that takes over half the vehicle's lean limit; a moderate one (4.5 m/s)
+        // the vehicle rides out is weather, not a fault.
+        FaultKind::WindStrong => Some(3.5),
         _ => None,
     }
 }
@@ -97,8 +100,8 @@ fn defaults_are_quiet_on_every_frame_and_alert_in_time() {
         }
     }
     assert_eq!(
-        faults, 7,
-        "crash, quad actuator, quad baro, hexa motor, hexa baro, 4S sag, oscillation"
+        faults, 9,
+        "crash, quad actuator, quad baro, quad wind, hexa motor, hexa baro, 4S sag, oscillation, Y6 wind"
     );
     times.sort_by(f64::total_cmp);
     assert!(times[times.len() / 2] <= 1.5, "median of {times:?}");
