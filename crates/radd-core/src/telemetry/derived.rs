@@ -1,9 +1,11 @@
 //! Fields computed from other fields of the same row, each meaning the same on every
 //! multirotor whatever its size, frame or battery: errors against the autopilot's own
 //! targets, disagreement between redundant sensors, motor outputs relative to each other
-//! and to their range, volts per cell, and clipping as a rate. The bundled rules judge
-//! these; absolute values (PWM, pack voltage, current) are learnt per vehicle.
+//! and to their range, volts per cell, clipping as a rate, and the wind as a share of the
+//! lean limit. The bundled rules judge these; absolute values (PWM, pack voltage,
+//! current) are learnt per vehicle.
 
+use super::STANDARD_GRAVITY;
 use super::field::Field;
 use super::row::{HOLD_S, Row};
 
@@ -34,8 +36,7 @@ const PWM_RANGE_US: f64 = 1000.0;
 
 /// ArduCopter's default ANGLE_MAX, radians: the lean limit of a vehicle whose log does not
 /// carry the parameter.
-pub const DEFAULT_ANGLE_MAX: f64 = 30.0 * std::f64::consts::PI / 180.0;
-const GRAVITY: f64 = 9.806_65;
+const DEFAULT_ANGLE_MAX: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// Ground speed below which the vehicle's track has no direction: all the push in the
 /// body's plane is then the air's.
 const TRACK_MIN_SPEED: f64 = 1.0;
@@ -176,7 +177,11 @@ impl Deriver {
             let limit = angle_max
                 .filter(|a| *a > 0.0 && *a < std::f64::consts::FRAC_PI_2)
                 .unwrap_or(DEFAULT_ANGLE_MAX);
-            set(row, Field::WindLean, push / (GRAVITY * limit.tan()) * 100.0);
+            set(
+                row,
+                Field::WindLean,
+                push / (STANDARD_GRAVITY * limit.tan()) * 100.0,
+            );
         }
         // Disarmed motors sit at their minimum; the spread means nothing then.
         if let (Some(true), Some(servos)) = (row.armed, motor_servos) {
@@ -269,7 +274,7 @@ fn gps_offset(row: &Row) -> Option<f64> {
 fn unexplained_push(row: &Row) -> Option<f64> {
     let (fx, fy) = (row.get(Field::Accel0X)?, row.get(Field::Accel0Y)?);
     let fz = row.get(Field::Accel0Z)?;
-    if fx.hypot(fy).hypot(fz) > CONTACT_G * GRAVITY {
+    if fx.hypot(fy).hypot(fz) > CONTACT_G * STANDARD_GRAVITY {
         return None;
     }
     let ned = [
@@ -487,7 +492,7 @@ mod tests {
 
     #[test]
     fn drag_against_the_track_is_still_air_and_drag_across_or_behind_it_is_wind() {
-        let full = 9.806_65 * DEFAULT_ANGLE_MAX.tan();
+        let full = STANDARD_GRAVITY * DEFAULT_ANGLE_MAX.tan();
         // Flying nose first into still air: all the drag opposes the track.
         assert!(wind_lean(heading_east(8.0, -3.0, 0.0), None) < 1e-9);
         // The same drag from the side, and from behind: the air is moving.

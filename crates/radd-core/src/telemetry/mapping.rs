@@ -31,7 +31,7 @@ const E7: f64 = 1e-7;
 const MILLI: f64 = 1e-3;
 const CENTI: f64 = 1e-2;
 /// ArduPilot sends RAW_IMU and SCALED_IMUn accelerations in milli-g.
-const MILLI_G: f64 = 9.806_65e-3;
+const MILLI_G: f64 = super::STANDARD_GRAVITY * 1e-3;
 
 macro_rules! table {
     ($( $fmt:ident $msg:literal . $key:literal => $field:ident * $scale:expr; )*) => {

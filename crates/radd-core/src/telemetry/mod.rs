@@ -15,3 +15,6 @@ pub use assemble::{Assembler, AssemblerConfig, ClockStats, DEFAULT_RATE_HZ, Noti
 pub use field::{Combine, FIELDS, Field, FieldInfo};
 pub use row::{Latency, MessageGap, Phase, Row, TextEvent};
 pub use watchdog::Silence;
+
+/// Standard gravity, m/s/s: what ArduPilot's accelerations in g are multiples of.
+pub const STANDARD_GRAVITY: f64 = 9.806_65;

@@ -45,7 +45,8 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-fn compare(bin: &str, tlog: &str) {
+/// `extra` are checks of fields that agree on this flight only, as `checks` below.
+fn compare(bin: &str, tlog: &str, extra: &[(Field, f64, f64)]) {
     let b = rows(bin);
     let t = rows(tlog);
     let pb = phase_runs(&b);
@@ -75,8 +76,11 @@ fn compare(bin: &str, tlog: &str) {
     let by_t: std::collections::HashMap<i64, &Row> =
         t.iter().map(|r| (r.t.round() as i64, r)).collect();
     // EKF test ratios are logged in 0.01 steps (int16 ×100): within two steps.
-    let checks: [(Field, f64, f64); 7] = [
+    let checks: [(Field, f64, f64); 9] = [
         (Field::Roll, 0.05, 0.15),
+        // The EKF's velocity: GLOBAL_POSITION_INT in the tlog, XKF1 in the log.
+        (Field::Vx, 0.15, 0.25),
+        (Field::Vy, 0.15, 0.25),
         (Field::Pitch, 0.05, 0.15),
         (Field::RelativeAlt, 0.5, 1.0),
         (Field::Throttle, 2.0, 10.0),
@@ -84,7 +88,7 @@ fn compare(bin: &str, tlog: &str) {
         (Field::AltError, 0.04, 1.0),
         (Field::XtrackError, 0.0015, 0.003),
     ];
-    for (field, p95_tol, max_tol) in checks {
+    for &(field, p95_tol, max_tol) in checks.iter().chain(extra) {
         let diffs: Vec<f64> = b
             .iter()
             .filter(|r| r.armed == Some(true))
@@ -113,17 +117,22 @@ fn compare(bin: &str, tlog: &str) {
 
 #[test]
 fn normal_flight_bin_agrees_with_tlog() {
+    // Wind from the log's own IMU and EKF as from the tlog's, in points of the lean limit.
     compare(
         "fixtures/sitl/dataflash/normal_01.BIN",
         "fixtures/sitl/normal_01.tlog",
+        &[(Field::WindLean, 0.5, 1.0)],
     );
 }
 
 #[test]
 fn crash_flight_bin_agrees_with_tlog() {
+    // Not the wind: at the impact one log's second reads the ground's push and the
+    // other's does not.
     compare(
         "fixtures/sitl/dataflash/motor_failure_crash_01.BIN",
         "fixtures/sitl/motor_failure_crash_01.tlog",
+        &[],
     );
 }
 
