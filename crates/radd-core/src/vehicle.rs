@@ -369,11 +369,13 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    /// The lean limit, radians, from ANGLE_MAX (centidegrees) when the log carried it.
+    /// The lean limit, radians, from ANGLE_MAX (centidegrees) when the log carried one a
+    /// multirotor can fly with: above 0° and below 90°.
     pub fn angle_max(&self) -> Option<f64> {
         self.params
             .get("ANGLE_MAX")
             .map(|centideg| (centideg / 100.0).to_radians())
+            .filter(|a| *a > 0.0 && *a < std::f64::consts::FRAC_PI_2)
     }
 
     /// The `MAV_TYPE` as a name without its prefix ("QUADROTOR").
@@ -983,6 +985,19 @@ mod tests {
         t.battery(Some(15.16), None);
         t.battery(Some(14.0), Some(true));
         assert_eq!(t.vehicle().cells, Some(4));
+    }
+
+    #[test]
+    fn the_lean_limit_is_read_from_angle_max_when_a_multirotor_could_fly_with_it() {
+        let mut t = IdentityTracker::new();
+        assert_eq!(t.vehicle().angle_max(), None);
+        t.param("ANGLE_MAX", 4500.0);
+        let a = t.vehicle().angle_max().expect("45°");
+        assert!((a - 45f64.to_radians()).abs() < 1e-12);
+        for nonsense in [0.0, -3000.0, 9000.0, 12000.0] {
+            t.param("ANGLE_MAX", nonsense);
+            assert_eq!(t.vehicle().angle_max(), None, "{nonsense}");
+        }
     }
 
     #[test]

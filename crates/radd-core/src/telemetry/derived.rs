@@ -152,7 +152,9 @@ impl Deriver {
 
     /// Fills the derived fields of `row`. `motor_servos` are the servo fields (0-based)
     /// that drive motors, `cells` the pack's cells in series and `angle_max` the lean
-    /// limit (radians) as the vehicle's identity knows them.
+    /// limit (radians, [`Vehicle::angle_max`]) as the vehicle's identity knows them.
+    ///
+    /// [`Vehicle::angle_max`]: crate::vehicle::Vehicle::angle_max
     pub fn derive(
         &mut self,
         row: &mut Row,
@@ -174,9 +176,7 @@ impl Deriver {
             set(row, Field::GpsOffset, d);
         }
         if let Some(push) = unexplained_push(row) {
-            let limit = angle_max
-                .filter(|a| *a > 0.0 && *a < std::f64::consts::FRAC_PI_2)
-                .unwrap_or(DEFAULT_ANGLE_MAX);
+            let limit = angle_max.unwrap_or(DEFAULT_ANGLE_MAX);
             set(
                 row,
                 Field::WindLean,
