@@ -19,7 +19,7 @@ use std::io::Read;
 use std::time::Instant;
 
 use criterion::{BatchSize, Criterion, criterion_group};
-use radd_core::judge::matrix::{Cell, Decision, Judged, Violation, Vote};
+use radd_core::judge::matrix::{Cell, Decision, Judged, Pace, Violation, Vote};
 use radd_core::judge::window::WindowConfig;
 use radd_core::source::tlog::TlogReader;
 use radd_core::stream::{Item, RowStream};
@@ -100,6 +100,7 @@ fn judge(row: Row) -> Judged {
             severity: radd_core::judge::severity::Severity::Warning,
             text: format!("throttle {throttle:.0} % above 85 % while ON MISSION"),
             at_once: false,
+            learnt: false,
         }]
     } else {
         Vec::new()
@@ -123,6 +124,7 @@ fn judge(row: Row) -> Judged {
             votes,
             ensemble_anomalous: ens,
             not_scored: None,
+            pace: Pace::EveryRow,
         },
         row,
     }

@@ -200,6 +200,10 @@ struct Flag {
     t: f64,
     phase: Phase,
     cell: Cell,
+    /// What the window counts of the row ([`Decision::window_evidence`]).
+    ///
+    /// [`Decision::window_evidence`]: radd_core::judge::matrix::Decision::window_evidence
+    evidence: (bool, Option<bool>),
     /// The row raises its alert without the window ([`raises_at_once`]).
     at_once: bool,
     /// The row's reasons (rule ids, model names) as indices into `App::reason_names`;
@@ -466,6 +470,7 @@ impl App {
             t: j.row.t,
             phase: j.row.phase,
             cell: j.decision.cell,
+            evidence: j.decision.window_evidence(),
             at_once: raises_at_once(&j),
             reasons,
         };
@@ -532,7 +537,8 @@ impl App {
                 Verdict {
                     t: f.t,
                     phase: f.phase,
-                    anomalous: f.cell.anomalous(),
+                    anomalous: f.evidence.0,
+                    paced: f.evidence.1,
                     at_once: f.at_once,
                     reasons: r,
                 }
@@ -1155,7 +1161,11 @@ impl App {
     pub fn set_window(&mut self, length: usize, threshold: f64) {
         let threshold = threshold.clamp(threshold_at_step(1), 1.0);
         let hysteresis = hysteresis_at(threshold, self.hysteresis);
-        match WindowConfig::new(length.clamp(1, MAX_WINDOW), threshold, hysteresis) {
+        // The slider moves the window over every row; the one over a model's own rows
+        // keeps its length.
+        match WindowConfig::new(length.clamp(1, MAX_WINDOW), threshold, hysteresis)
+            .and_then(|w| w.with_paced_length(self.window.paced_length))
+        {
             Ok(w) => {
                 if w != self.window {
                     self.window = w;
@@ -1462,7 +1472,7 @@ pub fn parse_time(text: &str) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use radd_core::judge::matrix::Decision;
+    use radd_core::judge::matrix::{Decision, Pace};
     use radd_core::telemetry::Row;
 
     fn judged(t: f64, cell: Cell) -> Judged {
@@ -1478,6 +1488,7 @@ mod tests {
                 votes: Vec::new(),
                 ensemble_anomalous: matches!(cell, Cell::EnsembleAnomaly | Cell::Both),
                 not_scored: None,
+                pace: Pace::EveryRow,
             },
         }
     }
@@ -1753,6 +1764,7 @@ mod tests {
                     severity: Severity::Warning,
                     text: "roll too far".into(),
                     at_once: false,
+                    learnt: false,
                 });
             }
             j.decision.votes.push(Vote {

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::manifest::{FaultWindow, FlightEntry, FlightKind, Manifest};
 use crate::judge::engine::EngineError;
-use crate::judge::matrix::Judged;
+use crate::judge::matrix::{Judged, Pace};
 use crate::judge::window::{self, Alert, WindowConfig};
 
 /// Which verdict a variant of the method reads from a judged row.
@@ -38,6 +38,28 @@ impl Variant {
             Variant::EnsembleOnly => d.ensemble_anomalous,
             Variant::Model(m) => d.votes.iter().any(|v| &v.model == m && v.anomalous),
         }
+    }
+
+    /// What the window counts of the row for the variant: its evidence judged every row,
+    /// and the learnt evidence of a row that closes a model row of a model judging at its
+    /// own pace ([`Decision::window_evidence`]).
+    ///
+    /// [`Decision::window_evidence`]: crate::judge::matrix::Decision::window_evidence
+    fn window_evidence(&self, j: &Judged) -> (bool, Option<bool>) {
+        let d = &j.decision;
+        if d.pace == Pace::EveryRow {
+            return (self.flags(j), None);
+        }
+        let closing = d.pace == Pace::Closing;
+        let (defaults, learnt) = match self {
+            Variant::Full => return d.window_evidence(),
+            Variant::RulesOnly => (
+                d.violations.iter().any(|v| !v.learnt),
+                d.violations.iter().any(|v| v.learnt),
+            ),
+            Variant::EnsembleOnly | Variant::Model(_) => (false, self.flags(j)),
+        };
+        (defaults, closing.then_some(learnt))
     }
 
     /// Whether the row raises the variant's alert at once: only a variant that judges by
@@ -175,12 +197,16 @@ pub fn score_flight(
     let reasons: Vec<Vec<&str>> = rows.iter().map(|j| variant.reasons(j)).collect();
     let alerts = window::alerts_over(
         window,
-        rows.iter().zip(&reasons).map(|(j, r)| window::Verdict {
-            t: j.row.t,
-            phase: j.row.phase,
-            anomalous: variant.flags(j),
-            at_once: variant.at_once(j),
-            reasons: r.as_slice(),
+        rows.iter().zip(&reasons).map(|(j, r)| {
+            let (anomalous, paced) = variant.window_evidence(j);
+            window::Verdict {
+                t: j.row.t,
+                phase: j.row.phase,
+                anomalous,
+                paced,
+                at_once: variant.at_once(j),
+                reasons: r.as_slice(),
+            }
         }),
     );
     let end_of_log = rows.last().map_or(0.0, |j| j.row.t + period);
@@ -348,7 +374,7 @@ pub fn evaluate(
 mod tests {
     use super::*;
     use crate::eval::manifest::FaultKind;
-    use crate::judge::matrix::{Cell, Decision};
+    use crate::judge::matrix::{Cell, Decision, Pace};
     use crate::telemetry::{Phase, Row};
 
     fn judged(t: f64, anomalous: bool) -> Judged {
@@ -369,6 +395,7 @@ mod tests {
                 votes: vec![],
                 ensemble_anomalous: anomalous,
                 not_scored: None,
+                pace: Pace::EveryRow,
             },
         }
     }

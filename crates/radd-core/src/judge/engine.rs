@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use super::ensemble::model::{Model, ModelError, Scorer};
 use super::ensemble::vote::Verdict;
-use super::matrix::{self, Cell, Decision, Judged};
+use super::matrix::{self, Cell, Decision, Judged, Pace};
 use super::profile::{Profile, ProfileError};
 use super::rules::{RowCheck, RuleFileError, RuleSet};
 use super::window::{self, Alert, Change, Window, WindowConfig};
@@ -99,6 +99,17 @@ pub struct Judge {
     /// The rows of the last [`JUDGED_SPAN_S`]: rules judge their combination, the second
     /// that ends with the row, as the one-second rows their bounds were chosen on.
     span: Span,
+    /// Where the learnt evidence stands when its model judges at its own pace
+    /// ([`Pace`]).
+    paced: Paced,
+}
+
+/// The learnt evidence of a model that judges at its own pace: when it was last judged,
+/// and its verdict, carried by the rows until the next.
+#[derive(Clone, Default)]
+struct Paced {
+    last_t: Option<f64>,
+    learnt: Option<(LearntCheck, Verdict)>,
 }
 
 impl Judge {
@@ -129,6 +140,7 @@ impl Judge {
             profile: None,
             vehicle: None,
             span: Span::new(JUDGED_SPAN_S),
+            paced: Paced::default(),
         }
     }
 
@@ -159,6 +171,7 @@ impl Judge {
             }),
             vehicle: None,
             span: Span::new(JUDGED_SPAN_S),
+            paced: Paced::default(),
         })
     }
 
@@ -226,6 +239,11 @@ impl Judge {
             .map_or(DEFAULT_RATE_HZ, |m| m.default_rows_per_second())
     }
 
+    /// Rows per second the ensemble's model was learnt at, if there is a model.
+    pub fn model_rows_per_second(&self) -> Option<f64> {
+        self.model().map(|m| m.rows_per_second())
+    }
+
     /// The profile given, if any (whether or not it was set aside).
     pub fn profile(&self) -> Option<&Arc<Profile>> {
         self.profile.as_ref().map(|p| &p.profile)
@@ -237,64 +255,134 @@ impl Judge {
     }
 
     pub fn judge(&mut self, row: Row) -> Judged {
+        let step = self.span.last_t().map(|t0| row.t - t0);
         self.span.push(&row);
-        // The ensemble takes the row itself: its scorer spans rows by the model's own
-        // row length.
         let spanned = self.span.combined(&row);
         let judged = spanned.as_ref();
-        let not_scored = |reason: String| Verdict {
-            votes: Vec::new(),
-            anomalous: false,
-            not_scored: Some(reason),
-            top_feature: None,
-        };
-        let (check, verdict) = match &mut self.profile {
-            Some(p) if !p.set_aside => (p.rules.check(judged), p.scorer.score(&row)),
-            Some(_) => (
-                self.vehicle_rules
-                    .as_ref()
-                    .unwrap_or(&self.rules)
-                    .check(judged),
-                not_scored(PROFILE_SET_ASIDE.to_string()),
+        let why_not = self.model_not_applicable();
+        // The defaults, the rules learnt on this vehicle, and the ensemble's scorer (which
+        // takes the row itself: it spans rows by the model's own row length); or why
+        // there is no ensemble.
+        let (defaults, learnt_rules, scorer) = match (&mut self.profile, &mut self.scorer) {
+            (Some(p), _) if !p.set_aside => {
+                (&self.rules, Some(&p.profile.rules), Ok(&mut p.scorer))
+            }
+            (Some(_), _) => (
+                self.vehicle_rules.as_ref().unwrap_or(&self.rules),
+                None,
+                Err(PROFILE_SET_ASIDE.to_string()),
             ),
-            None => {
-                let check = self
-                    .vehicle_rules
-                    .as_ref()
-                    .unwrap_or(&self.rules)
-                    .check(judged);
-                let why_not = self.model_not_applicable();
-                let verdict = match (&mut self.scorer, why_not) {
-                    (None, _) => not_scored(NO_ENSEMBLE.to_string()),
-                    (Some(_), Some(reason)) => not_scored(reason),
-                    (Some(scorer), None) => scorer.score(&row),
+            (None, None) => (
+                self.vehicle_rules.as_ref().unwrap_or(&self.rules),
+                None,
+                Err(NO_ENSEMBLE.to_string()),
+            ),
+            (None, Some(scorer)) => (
+                self.vehicle_rules.as_ref().unwrap_or(&self.rules),
+                None,
+                why_not.map_or(Ok(scorer), Err),
+            ),
+        };
+        let pace = scorer
+            .as_ref()
+            .map_or(Pace::EveryRow, |s| self.paced.pace(s.model(), row.t, step));
+        let check = defaults.check(judged);
+        let carried = (pace == Pace::Carried)
+            .then(|| self.paced.learnt.clone())
+            .flatten();
+        let (learnt, verdict) = match (carried, scorer) {
+            (Some(carried), Ok(scorer)) => {
+                scorer.observe(&row);
+                carried
+            }
+            (_, scorer) => {
+                let learnt = learnt_rules.map(|r| r.check(judged));
+                let verdict = match scorer {
+                    Ok(scorer) => scorer.score(&row),
+                    Err(reason) => Verdict::not_scored(reason),
                 };
-                (check, verdict)
+                let learnt = LearntCheck {
+                    violations: learnt.as_ref().map_or_else(Vec::new, learnt_violations),
+                    checked: learnt.as_ref().map_or(0, |c| c.checked),
+                    not_checked: learnt.as_ref().map_or(0, |c| c.not_checked),
+                };
+                if pace == Pace::Closing {
+                    self.paced.learnt = Some((learnt.clone(), verdict.clone()));
+                }
+                (learnt, verdict)
             }
         };
-        let decision = decision_of(&check, &verdict);
+        let decision = decision_of(&check, &learnt, &verdict, pace);
         Judged { row, decision }
     }
 }
 
-/// The decision matrix over one row's rule check and ensemble verdict.
-fn decision_of(check: &RowCheck, verdict: &Verdict) -> Decision {
-    let rule_broken = !check.violations.is_empty();
+/// The rules learnt on this vehicle, checked on a row (or on the last row that judged
+/// them, for a row that carries their verdict).
+#[derive(Clone, Default)]
+struct LearntCheck {
+    violations: Vec<matrix::Violation>,
+    checked: usize,
+    not_checked: usize,
+}
+
+impl Paced {
+    /// Whether the learnt evidence of `model` is judged on a row at `t`, `step` after the
+    /// last: on every row, unless the model judges at its own pace and the rows are
+    /// shorter than its own; then on the first row a whole model row after the last one
+    /// that judged it.
+    fn pace(&mut self, model: &Model, t: f64, step: Option<f64>) -> Pace {
+        let own = 1.0 / model.rows_per_second();
+        // A quarter of a row's slack: rows whose times are not exact multiples of their
+        // length must not skip a model row.
+        let slack = step.unwrap_or(0.0) / 4.0;
+        let shorter = step.is_some_and(|s| s > 0.0 && s < own * 0.75);
+        if !model.judges_at_own_pace() || !shorter {
+            return Pace::EveryRow;
+        }
+        match (self.last_t, &self.learnt) {
+            (Some(last), Some(_)) if t - last < own - slack => Pace::Carried,
+            _ => {
+                self.last_t = Some(t);
+                Pace::Closing
+            }
+        }
+    }
+}
+
+/// A profile's broken rules, as the decision records them, marked learnt.
+fn learnt_violations(check: &RowCheck) -> Vec<matrix::Violation> {
+    check
+        .violations
+        .iter()
+        .map(|v| matrix::Violation {
+            learnt: true,
+            ..matrix::Violation::from(v)
+        })
+        .collect()
+}
+
+/// The decision matrix over one row's rule checks and ensemble verdict.
+fn decision_of(check: &RowCheck, learnt: &LearntCheck, verdict: &Verdict, pace: Pace) -> Decision {
+    let violations: Vec<matrix::Violation> = check
+        .violations
+        .iter()
+        .map(matrix::Violation::from)
+        .chain(learnt.violations.iter().cloned())
+        .collect();
+    let rules_checked = check.checked + learnt.checked;
     let scored = verdict.not_scored.is_none();
-    let judged = check.checked > 0 || scored;
-    let cell = Cell::of(rule_broken, scored && verdict.anomalous, judged);
+    let judged = rules_checked > 0 || scored;
+    let cell = Cell::of(!violations.is_empty(), scored && verdict.anomalous, judged);
     Decision {
         cell,
-        violations: check
-            .violations
-            .iter()
-            .map(matrix::Violation::from)
-            .collect(),
-        rules_checked: check.checked,
-        rules_not_checked: check.not_checked,
+        violations,
+        rules_checked,
+        rules_not_checked: check.not_checked + learnt.not_checked,
         votes: verdict.votes.iter().map(matrix::Vote::from).collect(),
         ensemble_anomalous: scored && verdict.anomalous,
         not_scored: verdict.not_scored.clone(),
+        pace,
     }
 }
 

@@ -25,6 +25,10 @@ pub struct Violation {
     /// the rule's property, written in its file, not the row's.
     #[serde(skip)]
     pub at_once: bool,
+    /// The rule was learnt on this vehicle (a profile's), not one of the defaults. Not in
+    /// the JSON: the rule id says whose it is.
+    #[serde(skip)]
+    pub learnt: bool,
 }
 
 impl From<&crate::judge::rules::Violation> for Violation {
@@ -38,6 +42,7 @@ impl From<&crate::judge::rules::Violation> for Violation {
             severity: v.severity,
             text: v.sentence.clone(),
             at_once: v.at_once,
+            learnt: false,
         }
     }
 }
@@ -74,6 +79,29 @@ pub struct Decision {
     pub ensemble_anomalous: bool,
     /// Why the ensemble could not score the row (a missing or non-finite feature).
     pub not_scored: Option<String>,
+    /// When the learnt evidence was judged ([`Pace`]). Not in the JSON.
+    #[serde(skip)]
+    pub pace: Pace,
+}
+
+/// When a row's learnt evidence — a profile's rules and the ensemble's votes — was judged.
+///
+/// A model whose thresholds hold only for rows of its own length
+/// ([`Model::judges_at_own_pace`]) judges a stream of shorter rows once per row of that
+/// length, and so do the rules learnt with it; the defaults judge every row. The window
+/// counts the two apart, each over the rows it judges ([`Window`]).
+///
+/// [`Model::judges_at_own_pace`]: crate::judge::ensemble::Model::judges_at_own_pace
+/// [`Window`]: crate::judge::window::Window
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pace {
+    /// With every row: the defaults and the learnt evidence are one evidence.
+    #[default]
+    EveryRow,
+    /// On this row, which closes a row of the model's length.
+    Closing,
+    /// On the last closing row; this row carries that verdict without judging it again.
+    Carried,
 }
 
 impl Decision {
@@ -87,6 +115,20 @@ impl Decision {
             .iter()
             .filter(|v| v.anomalous)
             .map(|v| v.model.as_str())
+    }
+
+    /// What the window counts of the row: whether the evidence judged every row flags it,
+    /// and, on a row that closes a model row of a model judging at its own pace
+    /// ([`Pace::Closing`]), whether the learnt evidence does.
+    pub fn window_evidence(&self) -> (bool, Option<bool>) {
+        match self.pace {
+            Pace::EveryRow => (self.anomalous(), None),
+            Pace::Closing | Pace::Carried => {
+                let defaults = self.violations.iter().any(|v| !v.learnt);
+                let learnt = self.ensemble_anomalous || self.violations.iter().any(|v| v.learnt);
+                (defaults, (self.pace == Pace::Closing).then_some(learnt))
+            }
+        }
     }
 
     /// Rule ids and the names of models that voted anomaly: what an alert reports.

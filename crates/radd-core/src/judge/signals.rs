@@ -739,7 +739,7 @@ pub fn between<R: JudgedRows + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::judge::matrix::{Cell, Decision};
+    use crate::judge::matrix::{Cell, Decision, Pace};
 
     fn violation(subject: &str, value: f64, bound: f64, severity: Severity) -> Violation {
         Violation {
@@ -751,6 +751,7 @@ mod tests {
             severity,
             text: String::new(),
             at_once: false,
+            learnt: false,
         }
     }
 
@@ -773,6 +774,7 @@ mod tests {
                 votes: Vec::new(),
                 ensemble_anomalous: false,
                 not_scored: None,
+                pace: Pace::EveryRow,
             },
         }
     }

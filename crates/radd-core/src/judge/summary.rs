@@ -479,7 +479,7 @@ fn rank(f: &Finding) -> (Severity, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::judge::matrix::{Cell, Decision};
+    use crate::judge::matrix::{Cell, Decision, Pace};
 
     fn judged(row: Row, violations: Vec<Violation>) -> Judged {
         Judged {
@@ -492,6 +492,7 @@ mod tests {
                 votes: Vec::new(),
                 ensemble_anomalous: false,
                 not_scored: None,
+                pace: Pace::EveryRow,
             },
         }
     }
@@ -506,6 +507,7 @@ mod tests {
             severity,
             text: String::new(),
             at_once: false,
+            learnt: false,
         }
     }
 

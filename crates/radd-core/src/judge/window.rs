@@ -69,11 +69,19 @@ pub fn default_window() -> WindowConfig {
         length: DEFAULT_WINDOW,
         threshold: DEFAULT_THRESHOLD,
         hysteresis: DEFAULT_HYSTERESIS,
+        paced_length: DEFAULT_WINDOW,
     }
 }
 
 /// Longest window in rows.
 pub const MAX_WINDOW: usize = 10_000;
+
+/// Rows of the window over evidence judged at a model's own pace
+/// ([`WindowConfig::paced_length`]): `length` counted in that model's rows, as if the
+/// stream were read at `model_rate_hz`.
+pub fn paced_rows(length: Option<WindowLength>, model_rate_hz: Option<f64>) -> usize {
+    model_rate_hz.map_or(DEFAULT_WINDOW, |r| WindowLength::rows_or_default(length, r))
+}
 
 /// A window's length as given: in rows, or in seconds (the same time at any row rate).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,11 +144,18 @@ pub enum WindowError {
 
 /// Window settings: an alert is raised when at least `threshold` of the last `length`
 /// rows are anomalous, and cleared when the share drops below `threshold - hysteresis`.
+///
+/// Evidence judged once per row of a model's own length ([`Pace`]) is counted over the
+/// last `paced_length` of those rows, apart from the evidence of every row: the window
+/// those rows would have had, had the stream been read at the model's rate.
+///
+/// [`Pace`]: crate::judge::matrix::Pace
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WindowConfig {
     pub length: usize,
     pub threshold: f64,
     pub hysteresis: f64,
+    pub paced_length: usize,
 }
 
 impl WindowConfig {
@@ -162,6 +177,22 @@ impl WindowConfig {
             length,
             threshold,
             hysteresis,
+            paced_length: DEFAULT_WINDOW,
+        })
+    }
+
+    /// The same settings, with learnt evidence judged at a model's pace counted over
+    /// `rows` of that model's rows.
+    ///
+    /// # Errors
+    /// `rows` is 0 or more than [`MAX_WINDOW`].
+    pub fn with_paced_length(self, rows: usize) -> Result<WindowConfig, WindowError> {
+        if rows == 0 || rows > MAX_WINDOW {
+            return Err(WindowError::Length(rows));
+        }
+        Ok(WindowConfig {
+            paced_length: rows,
+            ..self
         })
     }
 }
@@ -315,7 +346,13 @@ impl SeverityFilter {
 pub struct Verdict<'a> {
     pub t: f64,
     pub phase: Phase,
+    /// The evidence judged every row flags it.
     pub anomalous: bool,
+    /// On a row that closes a model row of a model judging at its own pace, whether the
+    /// learnt evidence flags it ([`Decision::window_evidence`]).
+    ///
+    /// [`Decision::window_evidence`]: crate::judge::matrix::Decision::window_evidence
+    pub paced: Option<bool>,
     /// The row raises the alert without waiting for the window ([`raises_at_once`]).
     pub at_once: bool,
     /// The rule ids and model names that flagged it.
@@ -334,12 +371,20 @@ pub fn raises_at_once(j: &Judged) -> bool {
 struct Slot {
     t: f64,
     anomalous: bool,
+    paced: Option<bool>,
     /// The row raises the alert without the window ([`raises_at_once`]).
     at_once: bool,
     phase: Phase,
     reasons: Vec<String>,
     findings: Vec<Finding>,
     texts: Vec<TextEvent>,
+}
+
+impl Slot {
+    /// Either count flags the row.
+    fn flagged(&self) -> bool {
+        self.anomalous || self.paced == Some(true)
+    }
 }
 
 /// An alert raised at once, open while any of its conditions holds.
@@ -355,6 +400,10 @@ pub struct Window {
     config: WindowConfig,
     slots: VecDeque<Slot>,
     anomalous: usize,
+    /// The last verdicts of learnt evidence judged at a model's pace (row time, flagged),
+    /// and how many of them flagged.
+    paced: VecDeque<(f64, bool)>,
+    paced_anomalous: usize,
     open: Option<Alert>,
     /// The open alert's reasons as they accumulate.
     summary: Summary,
@@ -367,6 +416,8 @@ impl Window {
             config,
             slots: VecDeque::with_capacity(config.length),
             anomalous: 0,
+            paced: VecDeque::with_capacity(config.paced_length),
+            paced_anomalous: 0,
             open: None,
             summary: Summary::default(),
             immediate: Vec::new(),
@@ -460,8 +511,18 @@ impl Window {
 
     /// Share of anomalous rows among the last `length` (rows not yet seen count as normal,
     /// so a single anomalous first row raises an alert only if it alerts at once).
+    /// Of the two counts (every row's evidence, and learnt evidence judged at a model's
+    /// pace), the fuller.
     pub fn share(&self) -> f64 {
+        self.row_share().max(self.paced_share())
+    }
+
+    fn row_share(&self) -> f64 {
         self.anomalous as f64 / self.config.length as f64
+    }
+
+    fn paced_share(&self) -> f64 {
+        self.paced_anomalous as f64 / self.config.paced_length as f64
     }
 
     pub fn open_alert(&self) -> Option<&Alert> {
@@ -474,6 +535,7 @@ impl Window {
         self.push_slot(Slot {
             t: v.t,
             anomalous: v.anomalous,
+            paced: v.paced,
             at_once: v.at_once,
             phase: v.phase,
             reasons: v.reasons.iter().map(|r| (*r).to_string()).collect(),
@@ -486,10 +548,11 @@ impl Window {
     /// serious as its most serious reason. An armed row that breaks an `at_once` rule
     /// raises the alert without waiting for the window, and keeps it open.
     pub fn push_judged(&mut self, j: &Judged) -> Option<Change> {
-        let anomalous = j.decision.anomalous();
+        let (anomalous, paced) = j.decision.window_evidence();
         self.push_slot(Slot {
             t: j.row.t,
             anomalous,
+            paced,
             at_once: raises_at_once(j),
             phase: j.row.phase,
             reasons: j
@@ -498,7 +561,7 @@ impl Window {
                 .iter()
                 .map(|r| (*r).to_string())
                 .collect(),
-            findings: if anomalous {
+            findings: if j.decision.anomalous() {
                 summary::findings(j)
             } else {
                 Vec::new()
@@ -508,7 +571,8 @@ impl Window {
     }
 
     fn push_slot(&mut self, slot: Slot) -> Option<Change> {
-        let (t, phase, anomalous, at_once) = (slot.t, slot.phase, slot.anomalous, slot.at_once);
+        let (t, phase, at_once, anomalous, paced) =
+            (slot.t, slot.phase, slot.at_once, slot.anomalous, slot.paced);
         self.anomalous += usize::from(anomalous);
         self.slots.push_back(slot);
         if self.slots.len() > self.config.length {
@@ -516,16 +580,28 @@ impl Window {
                 self.anomalous -= usize::from(old.anomalous);
             }
         }
+        if let Some(flagged) = paced {
+            self.paced_anomalous += usize::from(flagged);
+            self.paced.push_back((t, flagged));
+            if self.paced.len() > self.config.paced_length {
+                if let Some((_, old)) = self.paced.pop_front() {
+                    self.paced_anomalous -= usize::from(old);
+                }
+            }
+        }
         for i in &mut self.immediate {
             i.alert.rows += 1;
         }
-        let share = self.share();
+        let threshold = self.config.threshold;
+        let raises = (anomalous && (self.row_share() >= threshold || at_once))
+            || (paced == Some(true) && self.paced_share() >= threshold);
+        let clears = self.share() < threshold - self.config.hysteresis && !at_once;
         let newest = self.slots.back()?;
         match self.open.as_mut() {
             Some(alert) => {
                 // The row that clears the alert is not part of it; a row that would raise
                 // it at once keeps it open.
-                if share < self.config.threshold - self.config.hysteresis && !at_once {
+                if clears {
                     let mut done = self.open.take()?;
                     done.end = Some(t);
                     return Some(Change::Cleared(done));
@@ -541,19 +617,22 @@ impl Window {
                 sync_summary(alert, &self.summary);
                 None
             }
-            None if anomalous && (share >= self.config.threshold || at_once) => {
+            None if raises => {
                 // The alert is about every anomalous row of the window that raised it.
                 let first = self
                     .slots
                     .iter()
-                    .position(|s| s.anomalous)
+                    .position(Slot::flagged)
                     .unwrap_or(self.slots.len() - 1);
+                // Learnt evidence at a model's pace may have flagged before the rows kept.
+                let paced_onset = self.paced.iter().find(|p| p.1).map(|p| p.0);
+                let onset = paced_onset.map_or(self.slots[first].t, |p| p.min(self.slots[first].t));
                 let mut alert = Alert {
                     kind: AlertKind::Window,
                     severity: Severity::Warning,
                     start: t,
                     end: None,
-                    onset: self.slots[first].t,
+                    onset,
                     phases: Vec::new(),
                     reasons: BTreeMap::new(),
                     rows: self.slots.len() - first,
@@ -566,7 +645,7 @@ impl Window {
                 for slot in &self.slots {
                     self.summary.add_texts(&slot.texts);
                 }
-                for slot in self.slots.iter().filter(|s| s.anomalous) {
+                for slot in self.slots.iter().filter(|s| s.flagged()) {
                     if !alert.phases.contains(&slot.phase) {
                         alert.phases.push(slot.phase);
                     }
@@ -658,6 +737,7 @@ mod tests {
             t,
             phase,
             anomalous,
+            paced: None,
             at_once: false,
             reasons,
         }
@@ -784,7 +864,7 @@ mod tests {
 
     #[test]
     fn only_an_armed_row_raises_at_once() {
-        use crate::judge::matrix::{Cell, Decision, Violation};
+        use crate::judge::matrix::{Cell, Decision, Pace, Violation};
         use crate::telemetry::Row;
         let judged = |armed: Option<bool>, at_once: bool| {
             let mut row = Row::empty(1.0);
@@ -802,12 +882,14 @@ mod tests {
                         severity: Severity::Critical,
                         text: String::new(),
                         at_once,
+                        learnt: false,
                     }],
                     rules_checked: 1,
                     rules_not_checked: 0,
                     votes: Vec::new(),
                     ensemble_anomalous: false,
                     not_scored: None,
+                    pace: Pace::EveryRow,
                 },
             }
         };
@@ -816,6 +898,54 @@ mod tests {
         assert!(!raises_at_once(&judged(Some(false), true)));
         assert!(!raises_at_once(&judged(None, true)));
         assert!(!raises_at_once(&judged(Some(true), false)));
+    }
+
+    /// 0.2-s rows; every fifth closes a one-second model row and carries `learnt`.
+    fn paced_run(defaults: &[bool], learnt: &[bool]) -> Vec<Alert> {
+        let cfg = cfg(10, 0.6, 0.3).with_paced_length(5).expect("valid");
+        alerts_over(
+            cfg,
+            defaults.iter().enumerate().map(|(i, &a)| Verdict {
+                paced: (i % 5 == 0).then(|| learnt[i / 5]),
+                ..verdict(i as f64 * 0.2, Phase::OnMission, a, &[])
+            }),
+        )
+    }
+
+    #[test]
+    fn learnt_evidence_at_a_models_pace_is_counted_over_its_own_rows() {
+        let quiet = [false; 40];
+        // Three of five one-second verdicts raise, at the third; two do not.
+        let a = paced_run(
+            &quiet,
+            &[false, true, true, true, false, false, false, false],
+        );
+        assert_eq!(a.len(), 1);
+        assert_eq!((a[0].onset, a[0].start), (1.0, 3.0));
+        assert!(
+            paced_run(
+                &quiet,
+                &[true, true, false, false, false, false, false, false]
+            )
+            .is_empty()
+        );
+        // Alone, the defaults' rows raise by their own count: six of ten.
+        let mut defaults = [false; 40];
+        defaults[10..16].fill(true);
+        let a = paced_run(&defaults, &[false; 8]);
+        assert_eq!(a[0].start, 3.0);
+        // Neither count adds to the other: five of ten rows and two of five verdicts
+        // raise nothing.
+        let mut defaults = [false; 40];
+        defaults[11..15].fill(true);
+        defaults[16] = true;
+        assert!(
+            paced_run(
+                &defaults,
+                &[false, false, true, true, false, false, false, false]
+            )
+            .is_empty()
+        );
     }
 
     #[test]

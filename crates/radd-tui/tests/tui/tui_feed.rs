@@ -5,7 +5,7 @@ use crate::common;
 use std::time::Duration;
 
 use radd_core::StopToken;
-use radd_core::judge::matrix::{Cell, Decision, Judged};
+use radd_core::judge::matrix::{Cell, Decision, Judged, Pace};
 use radd_core::source::{self, OpenOptions};
 use radd_core::stream::RowStream;
 use radd_core::telemetry::AssemblerConfig;
@@ -33,6 +33,7 @@ fn every_row_arrives_judged_in_order_then_the_end() {
                 votes: vec![],
                 ensemble_anomalous: false,
                 not_scored: None,
+                pace: Pace::EveryRow,
             },
             row,
         }

@@ -7,7 +7,7 @@
 
 use crate::common;
 
-use radd_core::judge::matrix::{Cell, Decision, Judged, Violation, Vote};
+use radd_core::judge::matrix::{Cell, Decision, Judged, Pace, Violation, Vote};
 use radd_core::judge::severity::Severity;
 use radd_core::judge::window::WindowConfig;
 use radd_core::telemetry::{Field, Phase, Row, TextEvent};
@@ -49,6 +49,7 @@ fn violation(row: &Row, field: Field, bound: f64, rule: &str) -> Violation {
             row.phase.name()
         ),
         at_once: false,
+        learnt: false,
     }
 }
 
@@ -76,6 +77,7 @@ fn decide(row: Row, cell: Cell) -> Judged {
             votes: if judged { votes(nvotes) } else { vec![] },
             ensemble_anomalous: matches!(cell, Cell::EnsembleAnomaly | Cell::Both),
             not_scored: (!judged).then(|| "roll is missing".into()),
+            pace: Pace::EveryRow,
         },
         row,
     }

@@ -195,9 +195,9 @@ pub struct SourceArgs {
     /// A log file (.tlog, DataFlash .bin, CSV; `-` for stdin, or a pipe) or a link:
     /// tcp:HOST:PORT, tcpin:ADDR:PORT, udpin:ADDR:PORT, udpout:ADDR:PORT, serial:DEV:BAUD.
     pub source: String,
-    /// Rows per second of a MAVLink link, tlog or DataFlash log (default: 5; a --model or
-    /// --profile learnt from fewer than six flights: the rate it was learnt at). A CSV's
-    /// rows are its own, one a second.
+    /// Rows per second of a MAVLink link, tlog or DataFlash log (default: 5, or the rate a
+    /// --model or --profile was learnt at if faster). A CSV's rows are its own, one a
+    /// second.
     #[arg(long, value_parser = parse::rate)]
     pub rate: Option<f64>,
     /// Keep reading a log file that is still being written.
@@ -316,9 +316,8 @@ pub struct EvalArgs {
     pub manifest: PathBuf,
     #[command(flatten)]
     pub judge: JudgeArgs,
-    /// Rows per second of every flight (default: 5; a --model or --profile learnt from
-    /// fewer than six flights: the rate it was learnt at). A CSV's rows are its own, one a
-    /// second.
+    /// Rows per second of every flight (default: 5, or the rate a --model or --profile was
+    /// learnt at if faster). A CSV's rows are its own, one a second.
     #[arg(long, value_parser = parse::rate)]
     pub rate: Option<f64>,
     #[arg(long, value_enum, default_value_t = EvalFormat::Table)]
@@ -427,21 +426,27 @@ impl JudgeArgs {
     /// # Errors
     /// The window settings are out of range, or the rules, model or profile cannot be read.
     pub fn judge(&self) -> anyhow::Result<Judge> {
-        Ok(Judge::new(&self.engine_config(DEFAULT_RATE_HZ)?)?)
+        Ok(Judge::new(&self.engine_config(DEFAULT_RATE_HZ, None)?)?)
     }
 
-    /// The window in rows at `rate_hz` rows per second.
+    /// The window in rows at `rate_hz` rows per second, and in the rows of the judge's
+    /// model (`model_rate_hz`) for the evidence it judges at its own pace.
     ///
     /// # Errors
     /// The window settings are out of range.
-    pub fn engine_config(&self, rate_hz: f64) -> Result<EngineConfig, WindowError> {
+    pub fn engine_config(
+        &self,
+        rate_hz: f64,
+        model_rate_hz: Option<f64>,
+    ) -> Result<EngineConfig, WindowError> {
         let window = WindowConfig::new(
             WindowLength::rows_or_default(self.window, rate_hz),
             self.threshold,
             self.hysteresis.unwrap_or_else(|| {
                 window::hysteresis_at(self.threshold, window::DEFAULT_HYSTERESIS)
             }),
-        )?;
+        )?
+        .with_paced_length(window::paced_rows(self.window, model_rate_hz))?;
         Ok(EngineConfig {
             rules: self.rules.clone(),
             model: self.model.clone(),

@@ -73,7 +73,6 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     // Rules and model read once; each log is judged by a fresh clone of them, with a
     // window counted in that log's rows (a CSV's are its own).
     let judge = args.judge.judge()?;
-    super::stream::say_slow_rate(args.src.rate, &judge);
     let mut named = vec![PathBuf::from(&args.src.source)];
     named.extend(args.more.iter().cloned());
     let Found { logs, unreadable } = find_logs(&named)?;

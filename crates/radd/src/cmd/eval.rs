@@ -7,7 +7,7 @@ use radd_core::judge::engine::judge_file;
 use radd_core::source::{OpenOptions, open_file};
 
 use super::outcome::Outcome;
-use super::stream::{rate_for, say_slow_rate};
+use super::stream::rate_for;
 use crate::cli::{EvalArgs, EvalFormat};
 
 /// # Errors
@@ -16,7 +16,6 @@ use crate::cli::{EvalArgs, EvalFormat};
 pub fn run(args: &EvalArgs) -> anyhow::Result<Outcome> {
     let (manifest, base) = eval::load_manifest(&args.manifest)?;
     let judge = args.judge.judge()?;
-    say_slow_rate(args.rate, &judge);
     let rate = rate_for(args.rate, Some(&judge));
     // One window for every flight, so its rows must be of one length: a CSV's own rows
     // (one a second) or the rows radd makes at `rate`.
@@ -35,7 +34,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<Outcome> {
         }
     }
     let row_rate = own.flatten().unwrap_or(rate);
-    let cfg = args.judge.engine_config(row_rate)?;
+    let cfg = args
+        .judge
+        .engine_config(row_rate, judge.model_rows_per_second())?;
     // The variants "each model alone" are the detectors of the model that judges.
     let models = judge.model_names();
     let report = eval::evaluate(

@@ -6,7 +6,6 @@ use std::time::Duration;
 
 use radd_core::StopToken;
 use radd_core::judge::engine::{Engine, Judge};
-use radd_core::judge::ensemble::model::FAST_MIN_CALIBRATION_FLIGHTS;
 use radd_core::judge::matrix::Judged;
 use radd_core::judge::window::Change;
 use radd_core::source::live::LinkOptions;
@@ -30,39 +29,6 @@ pub fn rate_for(requested: Option<f64>, judge: Option<&Judge>) -> f64 {
     requested.unwrap_or_else(|| judge.map_or(DEFAULT_RATE_HZ, Judge::rows_per_second))
 }
 
-/// Says on stderr when the judge's model, not `--rate`, has the stream read slower than
-/// radd's default ([`radd_core::judge::ensemble::Model::default_rows_per_second`]): a
-/// user who asked for nothing expects five rows a second and alerts within two seconds.
-pub fn say_slow_rate(requested: Option<f64>, judge: &Judge) {
-    let Some(model) = judge.model().filter(|_| requested.is_none()) else {
-        return;
-    };
-    let rate = model.default_rows_per_second();
-    if rate >= DEFAULT_RATE_HZ {
-        return;
-    }
-    let what = if judge.profile().is_some() {
-        "profile"
-    } else {
-        "model"
-    };
-    let p = &model.provenance;
-    let flights = p.flights.len() + p.calibration_flights.len();
-    let plural = |n: usize| if n == 1 { "" } else { "s" };
-    let thresholds = match p.calibration_flights.len() {
-        0 => "its thresholds set on the rows it was fitted on".to_string(),
-        n => format!(
-            "{n} held back to set its thresholds ({FAST_MIN_CALIBRATION_FLIGHTS} make it judge at {DEFAULT_RATE_HZ} rows/s)"
-        ),
-    };
-    let _ = writeln!(
-        std::io::stderr(),
-        "radd: the {what} was learnt from {flights} flight{}, {thresholds}: read at {rate} row{}/s, the rate it was learnt at (--rate {DEFAULT_RATE_HZ} alerts sooner, with more false alarms)",
-        plural(flights),
-        if rate == 1.0 { "" } else { "s" },
-    );
-}
-
 /// What a judging command runs: the judge the arguments name, the source read at its rate
 /// ([`rate_for`]), and the window counted in the rows that source gives.
 ///
@@ -76,7 +42,6 @@ pub fn open_judged(
     give_up: Option<Duration>,
 ) -> anyhow::Result<(Engine, RowStream)> {
     let made = judge.judge()?;
-    say_slow_rate(src.rate, &made);
     open_judged_with(src, judge, made, stop, give_up)
 }
 
@@ -92,7 +57,9 @@ pub fn open_judged_with(
     give_up: Option<Duration>,
 ) -> anyhow::Result<(Engine, RowStream)> {
     let stream = open_stream(src, rate_for(src.rate, Some(&judge)), stop, give_up)?;
-    let window = args.engine_config(stream.rows_per_second())?.window;
+    let window = args
+        .engine_config(stream.rows_per_second(), judge.model_rows_per_second())?
+        .window;
     Ok((Engine::with_window(judge, window), stream))
 }
 

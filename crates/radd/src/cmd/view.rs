@@ -25,7 +25,6 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
         args.src.follow = true;
     }
     let judge = judge_for(&args.tui, None)?;
-    super::stream::say_slow_rate(args.src.rate, &judge);
     // `tail` waits for a vehicle that reboots or a link that comes back, for as long as
     // it takes; `view` of a link ends as `check` does.
     let give_up = match mode {
@@ -38,7 +37,7 @@ pub fn view(mut args: ViewArgs, mode: Mode, stop: &StopToken) -> anyhow::Result<
         stop,
         give_up,
     )?;
-    let options = tui_options(mode, &stream, stream.link(), &args.tui)?;
+    let options = tui_options(mode, &stream, stream.link(), &args.tui, &judge)?;
     let feed = radd_tui::judge_source(stream, stop.clone(), judge);
     radd_tui::run(options, &feed, stop)?;
     Ok(Outcome::Fine)
@@ -57,7 +56,7 @@ pub fn demo(args: &DemoArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
             ..AssemblerConfig::default()
         },
     );
-    let options = tui_options(Mode::Review, &stream, None, &args.tui)?;
+    let options = tui_options(Mode::Review, &stream, None, &args.tui, &judge)?;
     let feed = radd_tui::judge_source(stream, stop.clone(), judge);
     radd_tui::run(options, &feed, stop)?;
     Ok(Outcome::Fine)
@@ -90,6 +89,7 @@ fn tui_options(
     stream: &RowStream,
     link: Option<LinkHandle>,
     args: &TuiArgs,
+    judge: &Judge,
 ) -> anyhow::Result<Options> {
     if !io::stdout().is_terminal() {
         anyhow::bail!(
@@ -103,7 +103,11 @@ fn tui_options(
         WindowLength::rows_or_default(args.window, stream.rows_per_second()),
         args.threshold,
         window::hysteresis_at(args.threshold, window::DEFAULT_HYSTERESIS),
-    )?;
+    )?
+    .with_paced_length(window::paced_rows(
+        args.window,
+        judge.model_rows_per_second(),
+    ))?;
     let theme = theme::configured(args.theme.as_deref())?;
     Ok(Options {
         mode,

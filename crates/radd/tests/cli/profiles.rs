@@ -195,26 +195,8 @@ fn one_flight_makes_a_profile() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("of 1 flight of"), "{err}");
+    // At 1 row/s, the rows its thresholds were set on, the flight it learnt from is quiet.
     let (lines, err) = radd_json(
-        &[
-            "check",
-            &sitl("normal_06.tlog"),
-            "--profile",
-            path_str(&path),
-            "--format",
-            "jsonl",
-        ],
-        0,
-    );
-    assert!(alerts(&lines).is_empty(), "its own flight alerts: {err}");
-    // Read slower than the default, and said so: the user asked for nothing.
-    assert!(
-        err.contains(
-            "radd: the profile was learnt from 1 flight, its thresholds set on the rows it was fitted on: read at 1 row/s"
-        ),
-        "{err}"
-    );
-    let (_, told) = radd_json(
         &[
             "check",
             &sitl("normal_06.tlog"),
@@ -227,7 +209,38 @@ fn one_flight_makes_a_profile() {
         ],
         0,
     );
-    assert!(!told.contains("learnt from 1 flight"), "{told}");
+    assert!(
+        alerts(&lines).is_empty(),
+        "its own flight alerts at 1 row/s: {err}"
+    );
+    // Read at 5 rows/s, its model votes once a second, on the second that ends with a
+    // 0.2-s row, which is near but not the same as the one-second row it learnt: in the
+    // mission's sharpest turn it flags three seconds running, one alert and no more.
+    let out = crate::radd()
+        .args([
+            "check",
+            &sitl("normal_06.tlog"),
+            "--profile",
+            path_str(&path),
+        ])
+        .args(["--format", "jsonl"])
+        .output()
+        .unwrap();
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let raised = alerts(&lines)
+        .into_iter()
+        .filter(|a| a["state"] == "raised")
+        .count();
+    assert!(raised <= 1, "{raised} alerts on its own flight");
+    let voted = rows(&lines)
+        .iter()
+        .filter(|r| !r["votes"].as_array().unwrap().is_empty())
+        .count();
+    assert!(voted > 500, "{voted} rows with votes");
 }
 
 #[test]
@@ -404,8 +417,8 @@ fn watch_takes_the_profile_from_its_config_and_refuses_it_beside_a_model() {
     assert!(err.contains("a model and a profile"), "{err}");
 }
 
-/// The steps between the rows `radd check` judged (alerts or not).
-fn row_steps(args: &[&str]) -> Vec<f64> {
+/// The rows `radd check` judged (alerts or not).
+fn judged_rows(args: &[&str]) -> Vec<serde_json::Value> {
     let out = crate::radd().args(args).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(matches!(out.status.code(), Some(0 | 1)), "{stderr}");
@@ -414,24 +427,43 @@ fn row_steps(args: &[&str]) -> Vec<f64> {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    let t: Vec<f64> = rows(&lines)
-        .iter()
-        .map(|r| r["t"].as_f64().unwrap())
-        .collect();
-    assert!(t.len() > 10, "{stderr}");
-    t.windows(2)
-        .map(|w| ((w[1] - w[0]) * 100.0).round() / 100.0)
+    let rows: Vec<serde_json::Value> = rows(&lines).into_iter().cloned().collect();
+    assert!(rows.len() > 10, "{stderr}");
+    rows
+}
+
+/// The steps between the rows judged, in seconds.
+fn row_steps(rows: &[serde_json::Value]) -> Vec<f64> {
+    rows.windows(2)
+        .map(|w| {
+            ((w[1]["t"].as_f64().unwrap() - w[0]["t"].as_f64().unwrap()) * 100.0).round() / 100.0
+        })
         .collect()
 }
 
+/// The shortest time between two rows whose ensemble votes differ from the row before.
+fn shortest_between_new_votes(rows: &[serde_json::Value]) -> f64 {
+    let changes: Vec<f64> = rows
+        .windows(2)
+        .filter(|w| w[1]["votes"] != w[0]["votes"] && !w[1]["votes"].as_array().unwrap().is_empty())
+        .map(|w| w[1]["t"].as_f64().unwrap())
+        .collect();
+    assert!(changes.len() > 10, "{} new votes", changes.len());
+    changes
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min)
+}
+
 #[test]
-fn a_profile_judges_at_five_rows_a_second_from_six_flights_on_unless_told() {
+fn a_profile_is_read_at_five_rows_a_second_and_judges_at_its_own_pace_below_six_flights() {
     let normal = sitl("normal_05.tlog");
     let check = ["check", normal.as_str(), "--format", "jsonl"];
     // The defaults: five rows a second.
-    assert!(row_steps(&check).iter().all(|s| *s == 0.2));
-    // Learnt from one flight at two rows a second: its thresholds were set on the rows it
-    // was fitted on, so it is judged at the rate it was learnt at.
+    assert!(row_steps(&judged_rows(&check)).iter().all(|s| *s == 0.2));
+    // Learnt from one flight at two rows a second: read at five, but its thresholds
+    // were set on the rows it was fitted on, so its model votes once per half second
+    // and the rows between carry that vote.
     let profile = scratch().join("two-a-second.json");
     let learn_at_two = |logs: &[&str], out: &Path| {
         let o = learn(logs, &["--rate", "2"], out);
@@ -439,11 +471,14 @@ fn a_profile_judges_at_five_rows_a_second_from_six_flights_on_unless_told() {
     };
     learn_at_two(&[&sitl("normal_01.tlog")], &profile);
     let with = [&check[..], &["--profile", path_str(&profile)]].concat();
-    assert!(row_steps(&with).iter().all(|s| *s == 0.5));
-    // --rate wins.
+    let rows = judged_rows(&with);
+    assert!(row_steps(&rows).iter().all(|s| *s == 0.2));
+    assert!(shortest_between_new_votes(&rows) >= 0.5 - 1e-6);
+    // --rate sets the rows.
     let told = [&with[..], &["--rate", "4"]].concat();
-    assert!(row_steps(&told).iter().all(|s| *s == 0.25));
-    // A profile written before the rate was kept was learnt at one row a second.
+    assert!(row_steps(&judged_rows(&told)).iter().all(|s| *s == 0.25));
+    // A profile written before the rate was kept was learnt at one row a second: it
+    // votes once a second.
     let text = std::fs::read_to_string(&profile).unwrap();
     let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
     let provenance = value["model"]["provenance"].as_object_mut().unwrap();
@@ -451,8 +486,10 @@ fn a_profile_judges_at_five_rows_a_second_from_six_flights_on_unless_told() {
     let old = scratch().join("before-rates.json");
     std::fs::write(&old, value.to_string()).unwrap();
     let with_old = [&check[..], &["--profile", path_str(&old)]].concat();
-    assert!(row_steps(&with_old).iter().all(|s| *s == 1.0));
-    // From six flights, two are held back to set the thresholds: five rows a second.
+    let rows = judged_rows(&with_old);
+    assert!(row_steps(&rows).iter().all(|s| *s == 0.2));
+    assert!(shortest_between_new_votes(&rows) >= 1.0 - 1e-6);
+    // From six flights, two are held back to set the thresholds: it votes every row.
     let six = scratch().join("six.json");
     let logs = [
         "normal_01.tlog",
@@ -465,5 +502,7 @@ fn a_profile_judges_at_five_rows_a_second_from_six_flights_on_unless_told() {
     .map(sitl);
     learn_at_two(&logs.each_ref().map(String::as_str), &six);
     let with_six = [&check[..], &["--profile", path_str(&six)]].concat();
-    assert!(row_steps(&with_six).iter().all(|s| *s == 0.2));
+    let rows = judged_rows(&with_six);
+    assert!(row_steps(&rows).iter().all(|s| *s == 0.2));
+    assert!(shortest_between_new_votes(&rows) < 0.25);
 }

@@ -125,14 +125,15 @@ impl TrainConfig {
     }
 }
 
-/// Held-back flights a model's thresholds must come from for it to judge at radd's
-/// default 5 rows/s rather than the rate it was learnt at. Thresholds set on the fitted
-/// rows themselves know those rows and not the ones between them that shorter rows
-/// judge (a profile of one flight alerted on that very flight at 5 rows/s, not at 1);
-/// set on one held-back flight they know that flight's noise. Profiles of the SITL quad
-/// learnt from 1–5 flights (at most one held back) raised 8–56 % more alerts on its
-/// other normal flights at 5 rows/s than at 1; from 8 flights (two held back or more)
-/// the same number (docs/guide/eval.md, "A model's default rate").
+/// Held-back flights a model's thresholds must come from for it to judge every row of a
+/// stream read faster than it was learnt at, rather than once per row of its own length.
+/// Thresholds set on the fitted rows themselves know those rows and not the ones between
+/// them that shorter rows judge (a profile of one flight alerted on that very flight at
+/// 5 rows/s, not at 1); set on one held-back flight they know that flight's noise.
+/// Profiles of the SITL quad learnt from 1–5 flights (at most one held back) raised
+/// 8–56 % more alerts on its other normal flights judged every 0.2-s row than at 1 row/s;
+/// from 8 flights (two held back or more) the same number (docs/guide/eval.md, "A
+/// model's pace").
 pub const FAST_MIN_CALIBRATION_FLIGHTS: usize = 2;
 
 /// Where a model came from.
@@ -544,15 +545,17 @@ impl Model {
     }
 
     /// Rows per second a stream is read at for this model when the user does not say:
-    /// radd's [`DEFAULT_RATE_HZ`] when its thresholds were set on at least
-    /// [`FAST_MIN_CALIBRATION_FLIGHTS`] held-back flights (and it was not learnt on
-    /// shorter rows still), else the rate it was learnt at.
+    /// radd's [`DEFAULT_RATE_HZ`], or the rate it was learnt at if that is faster still.
     pub fn default_rows_per_second(&self) -> f64 {
-        if self.provenance.calibration_flights.len() < FAST_MIN_CALIBRATION_FLIGHTS {
-            self.rows_per_second()
-        } else {
-            self.rows_per_second().max(DEFAULT_RATE_HZ)
-        }
+        self.rows_per_second().max(DEFAULT_RATE_HZ)
+    }
+
+    /// Whether the model judges a stream of shorter rows only once per row of its own
+    /// length, its vote standing for the rows between: its thresholds were set on fewer
+    /// than [`FAST_MIN_CALIBRATION_FLIGHTS`] held-back flights, so they hold for the rows
+    /// it was learnt on and not for every shorter row.
+    pub fn judges_at_own_pace(&self) -> bool {
+        self.provenance.calibration_flights.len() < FAST_MIN_CALIBRATION_FLIGHTS
     }
 
     /// The built-in model, parsed once and shared.
@@ -895,6 +898,7 @@ pub struct Scorer<M: Deref<Target = Model>> {
     /// one model row apart.
     states: Vec<FeatureState>,
     rows_scored: usize,
+    last_scored_t: Option<f64>,
     /// The rows of the last model row.
     span: Span,
     raw: Vec<f64>,
@@ -912,6 +916,7 @@ impl<M: Deref<Target = Model>> Scorer<M> {
             model,
             states: vec![FeatureState::new()],
             rows_scored: 0,
+            last_scored_t: None,
             span,
             raw: vec![0.0; n],
             z: vec![0.0; n],
@@ -924,9 +929,16 @@ impl<M: Deref<Target = Model>> Scorer<M> {
         &self.model
     }
 
+    /// Takes a row into the span without judging it: a row between the ones a model that
+    /// judges at its own pace scores ([`Model::judges_at_own_pace`]).
+    pub fn observe(&mut self, row: &Row) {
+        self.span.push(row);
+    }
+
     pub fn score(&mut self, row: &Row) -> Verdict {
         let own = 1.0 / self.model.rows_per_second();
-        let step = self.span.last_t().map(|t0| row.t - t0);
+        let step = self.last_scored_t.map(|t0| row.t - t0);
+        self.last_scored_t = Some(row.t);
         self.span.push(row);
         // As many feature states as rows in a model row, so that each compares spans one
         // model row apart.
