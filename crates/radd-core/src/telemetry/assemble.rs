@@ -1058,6 +1058,7 @@ impl Assembler {
                 *recent = (v, t);
                 v
             } else if held(info.field) && t - recent.1 < HOLD_S - 1e-9 {
+                row.held.insert(i);
                 recent.0
             } else {
                 v

@@ -162,19 +162,7 @@ impl Deriver {
         cells: Option<u8>,
         angle_max: Option<f64>,
     ) {
-        if let (Some(a), Some(t)) = (row.get(Field::Roll), row.get(Field::NavRoll)) {
-            set(row, Field::RollError, a - t);
-        }
-        if let (Some(a), Some(t)) = (row.get(Field::Pitch), row.get(Field::NavPitch)) {
-            set(row, Field::PitchError, a - t);
-        }
-        if let Some((accel, gyro)) = imu_disagreement(row) {
-            set(row, Field::AccelDisagreement, accel);
-            set(row, Field::GyroDisagreement, gyro);
-        }
-        if let Some(d) = gps_offset(row) {
-            set(row, Field::GpsOffset, d);
-        }
+        derive_instant(row);
         if let Some(push) = unexplained_push(row) {
             let limit = angle_max.unwrap_or(DEFAULT_ANGLE_MAX);
             set(
@@ -244,6 +232,26 @@ impl Deriver {
 }
 
 /// Sets a derived field, leaving it missing where the arithmetic gave no number.
+/// The derived fields that are functions of the row's own values alone, with nothing
+/// of the vehicle or of earlier rows: what a span of rows combined into one second
+/// works out again from its combined values ([`crate::telemetry::span::Span`]), as the
+/// one-second row does from its samples.
+pub fn derive_instant(row: &mut Row) {
+    if let (Some(a), Some(t)) = (row.get(Field::Roll), row.get(Field::NavRoll)) {
+        set(row, Field::RollError, a - t);
+    }
+    if let (Some(a), Some(t)) = (row.get(Field::Pitch), row.get(Field::NavPitch)) {
+        set(row, Field::PitchError, a - t);
+    }
+    if let Some((accel, gyro)) = imu_disagreement(row) {
+        set(row, Field::AccelDisagreement, accel);
+        set(row, Field::GyroDisagreement, gyro);
+    }
+    if let Some(d) = gps_offset(row) {
+        set(row, Field::GpsOffset, d);
+    }
+}
+
 fn set(row: &mut Row, field: Field, v: f64) {
     if v.is_finite() {
         row.set(field, v);

@@ -177,6 +177,25 @@ pub struct Row {
     /// Between the ground and the air, where the phase the autopilot's land detector
     /// gives is not yet what the vehicle does (set by [`crate::landed::LandedTracker`]).
     pub transition: Option<GroundTransition>,
+    /// The fields whose value is carried from an earlier row ([`HOLD_S`]), not sampled
+    /// in this one.
+    pub held: HeldFields,
+}
+
+/// A set of fields, one bit each: those a row carries from an earlier row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct HeldFields([u64; Field::COUNT.div_ceil(64)]);
+
+impl HeldFields {
+    pub fn insert(&mut self, i: usize) {
+        if let Some(w) = self.0.get_mut(i / 64) {
+            *w |= 1 << (i % 64);
+        }
+    }
+
+    pub fn contains(&self, i: usize) -> bool {
+        self.0.get(i / 64).is_some_and(|w| w & (1 << (i % 64)) != 0)
+    }
 }
 
 impl Row {
@@ -197,6 +216,7 @@ impl Row {
             gaps: Vec::new(),
             gap_before: false,
             transition: None,
+            held: HeldFields::default(),
         }
     }
 

@@ -5,8 +5,9 @@
 use std::borrow::Cow;
 use std::collections::VecDeque;
 
+use super::derived;
 use super::field::{Combine, FIELDS, Field};
-use super::row::Row;
+use super::row::{HeldFields, Row};
 
 /// Seconds of rows the rules judge together: the defaults' bounds were chosen on
 /// one-second rows, `radd mine` mines on them. A real motor touches its ceiling, and a
@@ -15,11 +16,19 @@ use super::row::Row;
 /// (`THRUST_LOSS_CHECK_TRIGGER_SEC`). At 1 row/s this is the row itself.
 pub const JUDGED_SPAN_S: f64 = 1.0;
 
+/// One row's time and values, and which of them it carried from an earlier row.
+#[derive(Debug, Clone)]
+struct SpanRow {
+    t: f64,
+    values: Box<[f64; Field::COUNT]>,
+    held: HeldFields,
+}
+
 /// The values of the rows of the last `length_s` seconds.
 #[derive(Debug, Clone)]
 pub struct Span {
     length_s: f64,
-    rows: VecDeque<(f64, Box<[f64; Field::COUNT]>)>,
+    rows: VecDeque<SpanRow>,
 }
 
 impl Span {
@@ -41,7 +50,7 @@ impl Span {
 
     /// The newest row's time, if any.
     pub fn last_t(&self) -> Option<f64> {
-        self.rows.back().map(|(t, _)| *t)
+        self.rows.back().map(|r| r.t)
     }
 
     /// Takes `row` in, forgetting rows a span or more before it and rows from after it (a
@@ -52,9 +61,9 @@ impl Span {
         while self
             .rows
             .front()
-            .is_some_and(|(t0, _)| !(t - t0 < self.length_s - 1e-9 && *t0 <= t))
+            .is_some_and(|r| !(t - r.t < self.length_s - 1e-9 && r.t <= t))
         {
-            freed = self.rows.pop_front().map(|(_, values)| values);
+            freed = self.rows.pop_front().map(|r| r.values);
         }
         // Every row passes through here: the buffer of a row let go is reused rather
         // than another allocated.
@@ -65,13 +74,21 @@ impl Span {
             }
             None => row.values.clone(),
         };
-        self.rows.push_back((t, values));
+        self.rows.push_back(SpanRow {
+            t,
+            values,
+            held: row.held,
+        });
     }
 
     /// The newest row with its values combined over the span, field by field as the
-    /// assembler combines samples (means, angles on the circle, the last reading). A
-    /// value the newest row lacks, or holds as no number, stays so: a row is not judged
-    /// on older readings alone. A span of one row is that row, not a copy of it.
+    /// assembler combines samples (means, angles on the circle, the last reading), from
+    /// the rows that sampled the field: a value a row carried from an earlier one counts
+    /// only when no row of the span sampled it. The derived fields of the row's own
+    /// values are then worked out again from the combined ones, as a one-second row's
+    /// are from its samples ([`derived::derive_instant`]). A value the newest row lacks,
+    /// or holds as no number, stays so: a row is not judged on older readings alone. A
+    /// span of one row is that row, not a copy of it.
     pub fn combined<'r>(&self, newest: &'r Row) -> Cow<'r, Row> {
         if self.rows.len() < 2 {
             return Cow::Borrowed(newest);
@@ -81,10 +98,12 @@ impl Span {
             if !out.values[i].is_finite() {
                 continue;
             }
+            let sampled = self.rows.iter().any(|r| !r.held.contains(i));
             let mut values = self
                 .rows
                 .iter()
-                .map(|(_, v)| v[i])
+                .filter(|r| !sampled || !r.held.contains(i))
+                .map(|r| r.values[i])
                 .filter(|v| v.is_finite());
             out.values[i] = match info.combine {
                 Combine::Last => values.next_back().unwrap_or(f64::NAN),
@@ -109,6 +128,7 @@ impl Span {
                 }
             };
         }
+        derived::derive_instant(&mut out);
         Cow::Owned(out)
     }
 }
@@ -159,5 +179,48 @@ mod tests {
         one.push(&newest);
         assert_eq!(one.len(), 1);
         assert!(matches!(one.combined(&newest), Cow::Borrowed(_)));
+    }
+    #[test]
+    fn the_second_counts_only_sampled_values_and_derives_its_errors_from_them() {
+        let mut span = Span::new(JUDGED_SPAN_S);
+        // The attitude is sampled every row, the target in every other one; the rows
+        // between carry the target of the row before, and their own error with it.
+        for (i, (roll, target)) in [(0.1, 0.0), (0.2, 0.0), (0.3, 0.2), (0.4, 0.2), (0.5, 0.4)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut r = row(i as f64 * 0.2, roll, 0.0);
+            r.set(Field::NavRoll, target);
+            if i % 2 == 1 {
+                r.held.insert(Field::NavRoll.index());
+            }
+            super::derived::derive_instant(&mut r);
+            span.push(&r);
+        }
+        let newest = {
+            let mut r = row(0.8, 0.5, 0.0);
+            r.set(Field::NavRoll, 0.4);
+            r.set(Field::RollError, 0.1);
+            r
+        };
+        let c = span.combined(&newest);
+        // The target's mean over the rows that sampled it: 0.0, 0.2, 0.4.
+        let target = c.get(Field::NavRoll).unwrap_or(f64::NAN);
+        assert!((target - 0.2).abs() < 1e-9, "{target}");
+        // The error is the second's attitude (0.3) less its target, not the mean of the
+        // rows' errors (0.14, with the carried targets in it).
+        let error = c.get(Field::RollError).unwrap_or(f64::NAN);
+        assert!((error - 0.1).abs() < 1e-9, "{error}");
+        // A field no row of the second sampled keeps the values carried.
+        let mut held_only = Span::new(JUDGED_SPAN_S);
+        for t in [0.0, 0.2] {
+            let mut r = row(t, 0.0, 0.0);
+            r.set(Field::NavRoll, 0.3);
+            r.held.insert(Field::NavRoll.index());
+            held_only.push(&r);
+        }
+        let mut r = row(0.2, 0.0, 0.0);
+        r.set(Field::NavRoll, 0.3);
+        assert_eq!(held_only.combined(&r).get(Field::NavRoll), Some(0.3));
     }
 }

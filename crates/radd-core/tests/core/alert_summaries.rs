@@ -76,13 +76,13 @@ fn a_motor_failure_names_the_attitude_lost_and_the_saturated_motor() {
         hexa,
         false,
         Severity::Critical,
-        &["pitch 21° off the 7° commanded"],
+        &["pitch 23° off the 7° commanded"],
     );
     let (_, ended) = first_alert(hexa, false);
     assert_eq!(
         ended.summary,
         [
-            "pitch 66° off the -1° commanded",
+            "pitch 65° off the -1° commanded",
             "motor 1 at 95 % output, lowest 15 %"
         ],
         "{hexa}"
@@ -121,14 +121,14 @@ fn a_degraded_actuator_names_the_roll_rate_and_the_servo() {
         "sitl/actuator_degraded_01.tlog",
         false,
         Severity::Critical,
-        &["roll 22° off the -26° commanded"],
+        &["roll 24° off the -26° commanded"],
     );
     says(
         "sitl/actuator_degraded_01.tlog",
         true,
         Severity::Warning,
         &[
-            "gyro1 x -34°/s below -27°/s",
+            "gyro1 x -30°/s below -27°/s",
             "rollspeed -30°/s below -27°/s",
             "servo1 1896 µs above 1828 µs",
         ],
@@ -143,7 +143,6 @@ fn strong_wind_names_the_shaking_and_the_ensemble() {
         Severity::Warning,
         &[
             "vibration y 0.7 m/s/s above 0.6 m/s/s",
-            "accel1 y 3.22 m/s/s above 3.17 m/s/s",
             "unusual flight data (4 of 5 models: k-means, DBSCAN, OPTICS, OCSVM)",
         ],
     );
