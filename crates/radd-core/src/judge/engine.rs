@@ -298,7 +298,7 @@ impl Judge {
             (_, scorer) => {
                 let learnt = learnt_rules.map(|r| r.check(judged));
                 let verdict = match scorer {
-                    Ok(scorer) => scorer.score(&row),
+                    Ok(scorer) => scorer.score_second(&row, Some(judged)),
                     Err(reason) => Verdict::not_scored(reason),
                 };
                 let learnt = LearntCheck {

@@ -94,15 +94,21 @@ impl Span {
             return Cow::Borrowed(newest);
         }
         let mut out = newest.clone();
+        // Fields some row carried, and those every row did (then the carried values are
+        // all there is).
+        let (held_by_some, held_by_all) = self.rows.iter().fold(
+            (HeldFields::default(), HeldFields::all()),
+            |(some, all), r| (some.union(r.held), all.intersection(r.held)),
+        );
         for (i, info) in FIELDS.iter().enumerate() {
             if !out.values[i].is_finite() {
                 continue;
             }
-            let sampled = self.rows.iter().any(|r| !r.held.contains(i));
+            let skip_held = held_by_some.contains(i) && !held_by_all.contains(i);
             let mut values = self
                 .rows
                 .iter()
-                .filter(|r| !sampled || !r.held.contains(i))
+                .filter(|r| !(skip_held && r.held.contains(i)))
                 .map(|r| r.values[i])
                 .filter(|v| v.is_finite());
             out.values[i] = match info.combine {

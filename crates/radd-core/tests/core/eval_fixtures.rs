@@ -112,7 +112,7 @@ fn defaults_are_quiet_on_every_frame_and_alert_in_time() {
 }
 
 #[test]
-fn the_sitl_quads_own_rules_and_model_alert_within_3_s_at_their_default_rate() {
+fn the_sitl_quads_own_rules_and_model_alert_within_2_s_at_their_default_rate() {
     let root = common::root();
     let cfg = EngineConfig {
         rules: vec![
@@ -143,7 +143,7 @@ fn the_sitl_quads_own_rules_and_model_alert_within_3_s_at_their_default_rate() {
                         )
                     });
                     assert!(
-                        t <= 3.0,
+                        t <= 2.0,
                         "{name}: first alert {t:.1} s after the onset at {} s",
                         w.onset
                     );

@@ -1,6 +1,7 @@
 //! The trained ensemble: fitting, threshold calibration on held-back flights, the model
 //! file, and the per-stream [`Scorer`].
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
@@ -33,7 +34,7 @@ use super::vote::{Verdict, Vote, VoteConfig};
 use crate::stream::Flight;
 use crate::telemetry::DEFAULT_RATE_HZ;
 use crate::telemetry::row::{Phase, Row};
-use crate::telemetry::span::Span;
+use crate::telemetry::span::{JUDGED_SPAN_S, Span};
 
 /// The model built into radd, trained on the normal flights of fixtures/manifest.toml
 /// that are not held out (the command is in the file's provenance; a test re-trains it
@@ -936,10 +937,20 @@ impl<M: Deref<Target = Model>> Scorer<M> {
     }
 
     pub fn score(&mut self, row: &Row) -> Verdict {
+        self.score_second(row, None)
+    }
+
+    /// [`Scorer::score`], given `second`: the rows of the last [`JUDGED_SPAN_S`] already
+    /// combined, ending with `row` (what the rules judge). A model learnt on rows of that
+    /// length judges it rather than combine the same rows again.
+    pub fn score_second(&mut self, row: &Row, second: Option<&Row>) -> Verdict {
         let own = 1.0 / self.model.rows_per_second();
         let step = self.last_scored_t.map(|t0| row.t - t0);
         self.last_scored_t = Some(row.t);
-        self.span.push(row);
+        let given = second.filter(|_| (own - JUDGED_SPAN_S).abs() < 1e-9);
+        if given.is_none() {
+            self.span.push(row);
+        }
         // As many feature states as rows in a model row, so that each compares spans one
         // model row apart.
         let per_own = step
@@ -952,7 +963,10 @@ impl<M: Deref<Target = Model>> Scorer<M> {
         let state = &mut self.states[self.rows_scored % per_own];
         self.rows_scored += 1;
         let m = &*self.model;
-        let spanned = self.span.combined(row);
+        let spanned = match given {
+            Some(second) => Cow::Borrowed(second),
+            None => self.span.combined(row),
+        };
         let extracted = state.extract_except(&m.features, &spanned, &mut self.raw, |j| {
             m.scaler.is_ignored(j)
         });
