@@ -9,7 +9,7 @@ use super::ensemble::model::{Model, ModelError, Scorer};
 use super::ensemble::vote::Verdict;
 use super::matrix::{self, Cell, Decision, Judged, Pace};
 use super::profile::{Profile, ProfileError};
-use super::rules::{RowCheck, RuleFileError, RuleSet};
+use super::rules::{RowCheck, Rule, RuleFileError, RuleSet};
 use super::window::{self, Alert, Change, Window, WindowConfig};
 use crate::source::{self, OpenError, OpenOptions};
 use crate::stop::StopToken;
@@ -75,8 +75,6 @@ pub const PROFILE_SET_ASIDE: &str =
 #[derive(Clone)]
 struct ProfileJudge {
     profile: Arc<Profile>,
-    /// The defaults' rules and the profile's, checked together.
-    rules: RuleSet,
     scorer: Scorer<Arc<Model>>,
     /// Whether the vehicle judged turned out not to be the profile's.
     set_aside: bool,
@@ -104,12 +102,11 @@ pub struct Judge {
     paced: Paced,
 }
 
-/// The learnt evidence of a model that judges at its own pace: when it was last judged,
-/// and its verdict, carried by the rows until the next.
+/// The learnt evidence of a model that judges at its own pace: the row time it was last
+/// judged at, and its verdict, carried by the rows until the next.
 #[derive(Clone, Default)]
 struct Paced {
-    last_t: Option<f64>,
-    learnt: Option<(LearntCheck, Verdict)>,
+    last: Option<(f64, LearntCheck, Verdict)>,
 }
 
 impl Judge {
@@ -149,22 +146,22 @@ impl Judge {
     /// # Errors
     /// A profile rule has the id of one of `rules`.
     pub fn with_profile(rules: RuleSet, profile: Arc<Profile>) -> Result<Judge, EngineError> {
-        let mut joined = rules.rules().to_vec();
-        for r in profile.rules.rules() {
-            if rules.rules().iter().any(|d| d.id == r.id) {
-                return Err(EngineError::ProfileRuleId {
-                    profile: profile.name.clone(),
-                    id: r.id.clone(),
-                });
-            }
-            joined.push(r.clone());
+        if let Some(r) = profile
+            .rules
+            .rules()
+            .iter()
+            .find(|r| rules.rules().iter().any(|d| d.id == r.id))
+        {
+            return Err(EngineError::ProfileRuleId {
+                profile: profile.name.clone(),
+                id: r.id.clone(),
+            });
         }
         Ok(Judge {
             rules,
             vehicle_rules: None,
             scorer: None,
             profile: Some(ProfileJudge {
-                rules: RuleSet::new(joined),
                 scorer: Scorer::new(Arc::clone(&profile.model)),
                 profile,
                 set_aside: false,
@@ -214,9 +211,12 @@ impl Judge {
 
     /// The rules checked now: the defaults that hold for the vehicle, and the profile's
     /// while it applies.
-    pub fn rules(&self) -> &RuleSet {
-        self.active_profile()
-            .map_or_else(|| self.default_rules(), |p| &p.rules)
+    pub fn rules(&self) -> impl Iterator<Item = &Rule> {
+        let learnt = self.active_profile().map(|p| p.profile.rules.rules());
+        self.default_rules()
+            .rules()
+            .iter()
+            .chain(learnt.into_iter().flatten())
     }
 
     fn default_rules(&self) -> &RuleSet {
@@ -260,59 +260,43 @@ impl Judge {
         let spanned = self.span.combined(&row);
         let judged = spanned.as_ref();
         let why_not = self.model_not_applicable();
-        // The defaults, the rules learnt on this vehicle, and the ensemble's scorer (which
-        // takes the row itself: it spans rows by the model's own row length); or why
-        // there is no ensemble.
-        let (defaults, learnt_rules, scorer) = match (&mut self.profile, &mut self.scorer) {
-            (Some(p), _) if !p.set_aside => {
-                (&self.rules, Some(&p.profile.rules), Ok(&mut p.scorer))
-            }
-            (Some(_), _) => (
-                self.vehicle_rules.as_ref().unwrap_or(&self.rules),
-                None,
-                Err(PROFILE_SET_ASIDE.to_string()),
-            ),
-            (None, None) => (
-                self.vehicle_rules.as_ref().unwrap_or(&self.rules),
-                None,
-                Err(NO_ENSEMBLE.to_string()),
-            ),
-            (None, Some(scorer)) => (
-                self.vehicle_rules.as_ref().unwrap_or(&self.rules),
-                None,
-                why_not.map_or(Ok(scorer), Err),
-            ),
+        let defaults = self.vehicle_rules.as_ref().unwrap_or(&self.rules);
+        // The rules learnt on this vehicle and the ensemble's scorer, or why there is no
+        // ensemble.
+        let (learnt_rules, scorer) = match (&mut self.profile, &mut self.scorer) {
+            (Some(p), _) if !p.set_aside => (Some(&p.profile.rules), Ok(&mut p.scorer)),
+            (Some(_), _) => (None, Err(PROFILE_SET_ASIDE.to_string())),
+            (None, None) => (None, Err(NO_ENSEMBLE.to_string())),
+            (None, Some(scorer)) => (None, why_not.map_or(Ok(scorer), Err)),
         };
         let pace = scorer
             .as_ref()
             .map_or(Pace::EveryRow, |s| self.paced.pace(s.model(), row.t, step));
         let check = defaults.check(judged);
-        let carried = (pace == Pace::Carried)
-            .then(|| self.paced.learnt.clone())
-            .flatten();
+        let carried = match (pace, &self.paced.last) {
+            (Pace::Carried, Some((_, learnt, verdict))) => Some((learnt.clone(), verdict.clone())),
+            _ => None,
+        };
         let (learnt, verdict) = match (carried, scorer) {
             (Some(carried), Ok(scorer)) => {
-                scorer.observe(&row);
+                scorer.observe(&row, Some(judged));
                 carried
             }
             (_, scorer) => {
-                let learnt = learnt_rules.map(|r| r.check(judged));
+                let learnt = learnt_rules
+                    .map(|r| LearntCheck::from(&r.check(judged)))
+                    .unwrap_or_default();
                 let verdict = match scorer {
                     Ok(scorer) => scorer.score_second(&row, Some(judged)),
                     Err(reason) => Verdict::not_scored(reason),
                 };
-                let learnt = LearntCheck {
-                    violations: learnt.as_ref().map_or_else(Vec::new, learnt_violations),
-                    checked: learnt.as_ref().map_or(0, |c| c.checked),
-                    not_checked: learnt.as_ref().map_or(0, |c| c.not_checked),
-                };
                 if pace == Pace::Closing {
-                    self.paced.learnt = Some((learnt.clone(), verdict.clone()));
+                    self.paced.last = Some((row.t, learnt.clone(), verdict.clone()));
                 }
                 (learnt, verdict)
             }
         };
-        let decision = decision_of(&check, &learnt, &verdict, pace);
+        let decision = decision_of(&check, learnt, &verdict, pace);
         Judged { row, decision }
     }
 }
@@ -326,12 +310,29 @@ struct LearntCheck {
     not_checked: usize,
 }
 
+impl From<&RowCheck> for LearntCheck {
+    fn from(check: &RowCheck) -> LearntCheck {
+        LearntCheck {
+            violations: check
+                .violations
+                .iter()
+                .map(|v| matrix::Violation {
+                    learnt: true,
+                    ..matrix::Violation::from(v)
+                })
+                .collect(),
+            checked: check.checked,
+            not_checked: check.not_checked,
+        }
+    }
+}
+
 impl Paced {
     /// Whether the learnt evidence of `model` is judged on a row at `t`, `step` after the
     /// last: on every row, unless the model judges at its own pace and the rows are
     /// shorter than its own; then on the first row a whole model row after the last one
     /// that judged it.
-    fn pace(&mut self, model: &Model, t: f64, step: Option<f64>) -> Pace {
+    fn pace(&self, model: &Model, t: f64, step: Option<f64>) -> Pace {
         let own = 1.0 / model.rows_per_second();
         // A quarter of a row's slack: rows whose times are not exact multiples of their
         // length must not skip a model row.
@@ -340,35 +341,20 @@ impl Paced {
         if !model.judges_at_own_pace() || !shorter {
             return Pace::EveryRow;
         }
-        match (self.last_t, &self.learnt) {
-            (Some(last), Some(_)) if t - last < own - slack => Pace::Carried,
-            _ => {
-                self.last_t = Some(t);
-                Pace::Closing
-            }
+        match &self.last {
+            Some((last, ..)) if t - last < own - slack => Pace::Carried,
+            _ => Pace::Closing,
         }
     }
 }
 
-/// A profile's broken rules, as the decision records them, marked learnt.
-fn learnt_violations(check: &RowCheck) -> Vec<matrix::Violation> {
-    check
-        .violations
-        .iter()
-        .map(|v| matrix::Violation {
-            learnt: true,
-            ..matrix::Violation::from(v)
-        })
-        .collect()
-}
-
 /// The decision matrix over one row's rule checks and ensemble verdict.
-fn decision_of(check: &RowCheck, learnt: &LearntCheck, verdict: &Verdict, pace: Pace) -> Decision {
+fn decision_of(check: &RowCheck, learnt: LearntCheck, verdict: &Verdict, pace: Pace) -> Decision {
     let violations: Vec<matrix::Violation> = check
         .violations
         .iter()
         .map(matrix::Violation::from)
-        .chain(learnt.violations.iter().cloned())
+        .chain(learnt.violations)
         .collect();
     let rules_checked = check.checked + learnt.checked;
     let scored = verdict.not_scored.is_none();

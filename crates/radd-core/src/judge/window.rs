@@ -510,9 +510,9 @@ impl Window {
     }
 
     /// Share of anomalous rows among the last `length` (rows not yet seen count as normal,
-    /// so a single anomalous first row raises an alert only if it alerts at once).
-    /// Of the two counts (every row's evidence, and learnt evidence judged at a model's
-    /// pace), the fuller.
+    /// so a single anomalous first row raises an alert only if it alerts at once), or of
+    /// the last `paced_length` verdicts of learnt evidence judged at a model's pace,
+    /// whichever is fuller.
     pub fn share(&self) -> f64 {
         self.row_share().max(self.paced_share())
     }

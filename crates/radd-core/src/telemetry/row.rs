@@ -197,16 +197,6 @@ impl HeldFields {
         self.0.get(i / 64).is_some_and(|w| w & (1 << (i % 64)) != 0)
     }
 
-    /// The fields in either set.
-    #[must_use]
-    pub fn union(self, other: HeldFields) -> HeldFields {
-        let mut out = self;
-        for (w, o) in out.0.iter_mut().zip(other.0) {
-            *w |= o;
-        }
-        out
-    }
-
     /// The fields in both sets.
     #[must_use]
     pub fn intersection(self, other: HeldFields) -> HeldFields {

@@ -94,17 +94,16 @@ impl Span {
             return Cow::Borrowed(newest);
         }
         let mut out = newest.clone();
-        // Fields some row carried, and those every row did (then the carried values are
-        // all there is).
-        let (held_by_some, held_by_all) = self.rows.iter().fold(
-            (HeldFields::default(), HeldFields::all()),
-            |(some, all), r| (some.union(r.held), all.intersection(r.held)),
-        );
+        // Fields every row carried: then the carried values are all there is.
+        let held_by_all = self
+            .rows
+            .iter()
+            .fold(HeldFields::all(), |all, r| all.intersection(r.held));
         for (i, info) in FIELDS.iter().enumerate() {
             if !out.values[i].is_finite() {
                 continue;
             }
-            let skip_held = held_by_some.contains(i) && !held_by_all.contains(i);
+            let skip_held = !held_by_all.contains(i);
             let mut values = self
                 .rows
                 .iter()

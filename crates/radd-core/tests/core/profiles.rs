@@ -108,7 +108,7 @@ fn one_flight_is_enough_and_a_hexa_sets_a_quad_profile_aside() {
         d.iter()
             .all(|d| d.votes.is_empty() && d.not_scored.as_deref() == Some(PROFILE_SET_ASIDE))
     );
-    assert_eq!(judge.rules().len(), RuleSet::builtin().len());
+    assert_eq!(judge.rules().count(), RuleSet::builtin().len());
 }
 
 #[test]

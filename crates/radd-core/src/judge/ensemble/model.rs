@@ -931,9 +931,17 @@ impl<M: Deref<Target = Model>> Scorer<M> {
     }
 
     /// Takes a row into the span without judging it: a row between the ones a model that
-    /// judges at its own pace scores ([`Model::judges_at_own_pace`]).
-    pub fn observe(&mut self, row: &Row) {
-        self.span.push(row);
+    /// judges at its own pace scores ([`Model::judges_at_own_pace`]). `second` as in
+    /// [`Scorer::score_second`]: a model that judges it keeps no span of its own.
+    pub fn observe(&mut self, row: &Row, second: Option<&Row>) {
+        if second.is_none() || !self.judges_the_rules_second() {
+            self.span.push(row);
+        }
+    }
+
+    /// Whether the model's own row is the second the rules judge ([`JUDGED_SPAN_S`]).
+    fn judges_the_rules_second(&self) -> bool {
+        (1.0 / self.model.rows_per_second() - JUDGED_SPAN_S).abs() < 1e-9
     }
 
     pub fn score(&mut self, row: &Row) -> Verdict {
@@ -947,7 +955,7 @@ impl<M: Deref<Target = Model>> Scorer<M> {
         let own = 1.0 / self.model.rows_per_second();
         let step = self.last_scored_t.map(|t0| row.t - t0);
         self.last_scored_t = Some(row.t);
-        let given = second.filter(|_| (own - JUDGED_SPAN_S).abs() < 1e-9);
+        let given = second.filter(|_| self.judges_the_rules_second());
         if given.is_none() {
             self.span.push(row);
         }
