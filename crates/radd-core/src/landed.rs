@@ -24,6 +24,8 @@ const IDLE_THROTTLE_PCT: f64 = 15.0;
 pub struct LandedTracker {
     /// Altitude at the first armed row of this arming.
     arm_alt: Option<f64>,
+    /// The stream has shown the vehicle disarmed, so its armings began in it.
+    seen_disarmed: bool,
     /// Flying, as far as the height says.
     airborne: bool,
     /// How long the vehicle has been low and still, s.
@@ -40,6 +42,7 @@ impl LandedTracker {
     pub fn reset(&mut self) {
         *self = LandedTracker {
             last_t: self.last_t,
+            seen_disarmed: self.seen_disarmed,
             ..LandedTracker::default()
         };
     }
@@ -93,6 +96,7 @@ impl LandedTracker {
             Some(true) => {}
             Some(false) => {
                 self.reset();
+                self.seen_disarmed = true;
                 // Disarmed motors do not fly: ArduPilot sets land_complete on disarm.
                 if said.is_none() {
                     row.set(Field::Landed, 1.0);
@@ -104,11 +108,17 @@ impl LandedTracker {
             None if self.arm_alt.is_some() => {}
             None => return,
         }
-        let alt = row
-            .get(Field::RelativeAlt)
-            .or_else(|| row.get(Field::AltMsl));
+        let relative_alt = row.get(Field::RelativeAlt);
+        let alt = relative_alt.or_else(|| row.get(Field::AltMsl));
         if self.arm_alt.is_none() {
-            self.arm_alt = alt;
+            // A stream that begins armed may have joined the flight at any height (a link
+            // connected in the air, a log cut from a flight). The height above home is
+            // then the height above where the vehicle armed: ArduPilot sets home at
+            // arming.
+            self.arm_alt = match relative_alt {
+                Some(_) if !self.seen_disarmed => Some(0.0),
+                _ => alt,
+            };
         }
         if let Some(landed) = said {
             self.airborne = landed == 0.0;
@@ -220,19 +230,19 @@ mod tests {
     fn a_row_without_a_height_is_where_the_last_height_put_the_vehicle() {
         let mut t = LandedTracker::new();
         let mut seen = Vec::new();
-        for (i, alt) in [Some(5.0), Some(9.0), None, Some(9.1), None]
+        for (i, alt) in [Some(5.0), Some(5.0), Some(9.0), None, Some(9.1), None]
             .into_iter()
             .enumerate()
         {
             let mut r = Row::empty(i as f64);
-            r.armed = Some(true);
+            r.armed = Some(i > 0);
             if let Some(a) = alt {
                 r.set(Field::RelativeAlt, a);
             }
             t.update(&mut r, VehicleKind::Multirotor);
             seen.push(r.get(Field::Landed));
         }
-        assert_eq!(seen, [1.0, 0.0, 0.0, 0.0, 0.0].map(Some).to_vec());
+        assert_eq!(seen, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0].map(Some).to_vec());
         // Before any height, nothing is known.
         let mut t = LandedTracker::new();
         let mut r = Row::empty(0.0);
@@ -281,6 +291,36 @@ mod tests {
         r.phase_given = true;
         t.update(&mut r, VehicleKind::Multirotor);
         assert_eq!(r.transition, None);
+    }
+
+    #[test]
+    fn a_stream_that_begins_armed_is_placed_by_the_height_above_home() {
+        // Joined in the air: 70 m above home is flying from the first row.
+        let mut t = LandedTracker::new();
+        let mut r = row(0.0, Some(true), 70.0, -1.5);
+        t.update(&mut r, VehicleKind::Multirotor);
+        assert!(r.airborne());
+        // Joined on the ground, armed: home is where it stands.
+        let mut t = LandedTracker::new();
+        let mut seen = Vec::new();
+        for (i, alt) in [0.1, 0.2, 3.0].into_iter().enumerate() {
+            let mut r = row(i as f64, Some(true), alt, 0.0);
+            t.update(&mut r, VehicleKind::Multirotor);
+            seen.push(r.airborne());
+        }
+        assert_eq!(seen, [false, false, true]);
+        // An arming the stream saw begin is placed by the height it armed at.
+        let mut t = LandedTracker::new();
+        let mut seen = Vec::new();
+        for (i, (armed, alt)) in [(false, 70.0), (true, 70.0), (true, 70.5)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut r = row(i as f64, Some(armed), alt, 0.0);
+            t.update(&mut r, VehicleKind::Multirotor);
+            seen.push(r.airborne());
+        }
+        assert_eq!(seen, [false, false, false]);
     }
 
     #[test]

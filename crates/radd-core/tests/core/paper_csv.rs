@@ -9,7 +9,7 @@ use std::fmt::Write;
 use crate::common;
 
 use common::{at, phase_runs, rows_of};
-use radd_core::telemetry::{Field, Phase};
+use radd_core::telemetry::{Field, Phase, Row};
 use radd_core::vehicle::ArmedBy;
 
 const COLUMNS: &[(&str, Field, f64)] = &[
@@ -34,15 +34,14 @@ const COLUMNS: &[(&str, Field, f64)] = &[
     ("climb", Field::Climb, 1.0),
 ];
 
-#[test]
-fn a_flight_in_the_papers_csv_format_reads_in_radds_units_with_its_phases() {
-    let tlog = rows_of(&at("fixtures/sitl/normal_01.tlog"));
+/// The rows as the paper's recorder would have written them, one a second.
+fn papers_csv(rows: &[Row]) -> String {
     let mut text = String::from("time_stamp,MODE");
     for (name, _, _) in COLUMNS {
         write!(text, ",{name}").unwrap();
     }
     text.push('\n');
-    for r in &tlog {
+    for r in rows {
         let s = r.t.round() as u64;
         write!(
             text,
@@ -61,10 +60,20 @@ fn a_flight_in_the_papers_csv_format_reads_in_radds_units_with_its_phases() {
         }
         text.push('\n');
     }
+    text
+}
+
+fn read_csv(text: &str) -> Vec<Row> {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("flight.csv");
     std::fs::write(&path, text).unwrap();
-    let csv = rows_of(&path);
+    rows_of(&path)
+}
+
+#[test]
+fn a_flight_in_the_papers_csv_format_reads_in_radds_units_with_its_phases() {
+    let tlog = rows_of(&at("fixtures/sitl/normal_01.tlog"));
+    let csv = read_csv(&papers_csv(&tlog));
     assert_eq!(csv.len(), tlog.len());
     for (c, t) in csv.iter().zip(&tlog) {
         for (name, field, _) in COLUMNS {
@@ -115,5 +124,36 @@ fn a_flight_in_the_papers_csv_format_reads_in_radds_units_with_its_phases() {
     assert!(
         (down_csv - down_tlog).abs() <= 5.0,
         "touch-down at {down_csv} s in the CSV, {down_tlog} s in the tlog"
+    );
+}
+
+/// The paper's fault files are segments cut from the air, and a link can be connected to a
+/// vehicle already flying: the CSV has no landed state, so the height above home must
+/// place the vehicle in the air from the first row.
+#[test]
+fn a_papers_csv_cut_from_the_air_is_on_mission_from_its_first_rows() {
+    let tlog = rows_of(&at("fixtures/sitl/normal_01.tlog"));
+    let runs = phase_runs(&tlog);
+    let mission = runs
+        .iter()
+        .position(|(p, _)| *p == Phase::OnMission)
+        .expect("the tlog flies its mission");
+    let (from, to) = (runs[mission].1 + 20.0, runs[mission + 1].1);
+    let cut: Vec<Row> = tlog
+        .iter()
+        .filter(|r| r.t >= from && r.t < to)
+        .cloned()
+        .collect();
+    assert!(cut.len() > 30, "{} rows of mission to cut", cut.len());
+    let csv = read_csv(&papers_csv(&cut));
+    let phases: Vec<Phase> = csv.iter().map(|r| r.phase).collect();
+    let late = phases.iter().position(|p| *p == Phase::OnMission);
+    assert!(
+        late.is_some_and(|i| i <= 2),
+        "ON MISSION from row {late:?} of the cut: {phases:?}"
+    );
+    assert!(
+        phases[2..].iter().all(|p| *p == Phase::OnMission),
+        "phases of a cut from the mission: {phases:?}"
     );
 }
