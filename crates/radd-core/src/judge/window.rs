@@ -73,6 +73,14 @@ pub fn default_window() -> WindowConfig {
     }
 }
 
+/// The window every command starts with, over rows of `rate_hz` a second.
+pub fn default_window_at(rate_hz: f64) -> WindowConfig {
+    WindowConfig {
+        length: default_rows_at(rate_hz),
+        ..default_window()
+    }
+}
+
 /// Longest window in rows.
 pub const MAX_WINDOW: usize = 10_000;
 

@@ -1,9 +1,16 @@
 //! `radd learn`: a vehicle profile (mined range rules and the trained ensemble, with the
 //! vehicle's identity) from normal flights of one vehicle.
 
+use std::path::Path;
+
+use radd_core::judge::engine::{EngineConfig, alerts_of_file};
 use radd_core::judge::profile::{self, LearnError};
+use radd_core::judge::window::{self, Alert};
+use radd_core::source::{OpenOptions, open_file};
 use radd_core::stream::{ReadError, read_flight_at};
+use radd_core::telemetry::DEFAULT_RATE_HZ;
 use radd_core::text::sanitize;
+use radd_tui::format::fmt_t;
 
 use super::outcome::Outcome;
 use crate::cli::LearnArgs;
@@ -46,5 +53,48 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
         if n == 1 { "" } else { "s" },
         sanitize(&learnt.vehicle.describe()),
     );
+    for log in &args.logs {
+        match defaults_alerts(log) {
+            Ok(alerts) if !alerts.is_empty() => say_defaults_alert(log, &alerts),
+            Ok(_) => {}
+            Err(e) => eprintln!(
+                "radd: {}: cannot judge it with the defaults: {}",
+                log.display(),
+                sanitize(&format!("{e:#}"))
+            ),
+        }
+    }
     Ok(Outcome::Fine)
+}
+
+/// The alerts the defaults raise on a log, judged as `radd check` judges it.
+fn defaults_alerts(log: &Path) -> anyhow::Result<Vec<Alert>> {
+    let own = open_file(log, &OpenOptions::default())?.own_rows_per_second();
+    let cfg = EngineConfig {
+        window: window::default_window_at(own.unwrap_or(DEFAULT_RATE_HZ)),
+        ..EngineConfig::default()
+    };
+    Ok(alerts_of_file(log, &cfg, DEFAULT_RATE_HZ)?)
+}
+
+/// A profile adds to the defaults and cannot quiet them: what they alert on a flight
+/// given as normal, they will alert on every flight like it. Said so that the user can
+/// change the rule (a ceiling above the legal 120 m, a pack they know sags) or leave the
+/// flight out.
+fn say_defaults_alert(log: &Path, alerts: &[Alert]) {
+    const SHOWN: usize = 3;
+    let n = alerts.len();
+    eprintln!(
+        "radd: {}: the defaults raise {n} alert{} on this flight, learnt from as normal; a \
+         profile adds to the defaults and does not quiet them (if this is normal for the \
+         vehicle, change the rule in a copy of the defaults and judge with --rules):",
+        log.display(),
+        if n == 1 { "" } else { "s" },
+    );
+    for a in alerts.iter().take(SHOWN) {
+        eprintln!("radd:   at {}: {}", fmt_t(a.start), sanitize(&a.headline()));
+    }
+    if n > SHOWN {
+        eprintln!("radd:   and {} more", n - SHOWN);
+    }
 }

@@ -61,6 +61,7 @@ fn learn_says_what_it_learnt_and_writes_one_profile_file() {
         err.contains("of 18 flights") && err.contains("4 motors") && err.contains("rules"),
         "{err}"
     );
+    assert!(!err.contains("the defaults raise"), "{err}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     assert_eq!(v["format"], "radd-profile");
@@ -195,6 +196,7 @@ fn one_flight_makes_a_profile() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("of 1 flight of"), "{err}");
+    assert!(!err.contains("the defaults raise"), "{err}");
     // At 1 row/s, the rows its thresholds were set on, the flight it learnt from is quiet.
     let (lines, err) = radd_json(
         &[
@@ -241,6 +243,37 @@ fn one_flight_makes_a_profile() {
         .filter(|r| !r["votes"].as_array().unwrap().is_empty())
         .count();
     assert!(voted > 500, "{voted} rows with votes");
+}
+
+/// A profile adds to the defaults: the real quad's worn pack, which the defaults alert in
+/// every flight, would alert again however often it is learnt as normal, so `radd learn`
+/// says so, with the alerts, and still writes the profile.
+#[test]
+fn learn_names_what_the_defaults_alert_on_a_flight_given_as_normal() {
+    let path = scratch().join("real.json");
+    let out = learn(&["fixtures/real/dronekit-copter-flight.tlog"], &[], &path);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(path.exists());
+    let said: Vec<&str> = err
+        .lines()
+        .skip_while(|l| !l.contains("the defaults raise"))
+        .collect();
+    assert!(
+        said.first().is_some_and(|l| l
+            .contains("dronekit-copter-flight.tlog: the defaults raise 5 alerts on this flight")
+            && l.contains("--rules")),
+        "{err}"
+    );
+    let battery = said
+        .iter()
+        .filter(|l| l.starts_with("radd:   at ") && l.contains("V/cell"))
+        .count();
+    assert_eq!(
+        battery, 3,
+        "the first three alerts, each naming the pack: {err}"
+    );
+    assert!(said.contains(&"radd:   and 2 more"), "{err}");
 }
 
 #[test]
