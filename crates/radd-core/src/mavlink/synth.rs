@@ -8,7 +8,7 @@
 //! (mode and armed state), STATUSTEXT (the log's texts, chunked as `radd watch` chunks
 //! its own), and the boot clock on every message that carries one.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use mavlink::Message;
 use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
@@ -53,7 +53,8 @@ struct Pending {
 pub struct Synthesiser {
     /// Row field → the MAVLink message and key that carry it, and the table's scale.
     carrier: HashMap<Field, (&'static str, &'static str, f64)>,
-    plans: HashMap<&'static str, Plan>,
+    /// In name order, so what is flushed at the end comes in the same order every run.
+    plans: BTreeMap<&'static str, Plan>,
     vehicle: apm::MavType,
     custom_mode: u32,
     armed: bool,
@@ -73,7 +74,7 @@ impl Default for Synthesiser {
 impl Synthesiser {
     pub fn new() -> Synthesiser {
         let mut carrier = HashMap::new();
-        let mut plans: HashMap<&'static str, Plan> = HashMap::new();
+        let mut plans: BTreeMap<&'static str, Plan> = BTreeMap::new();
         for b in BINDINGS.iter().filter(|b| b.format == Format::Mavlink) {
             // A field read from two MAVLink messages would go out twice; the first wins.
             carrier

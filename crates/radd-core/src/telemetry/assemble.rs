@@ -12,7 +12,7 @@
 //! nothing carried across). The receiver's clock drives the silence watchdog
 //! ([`super::watchdog`]) and, while the vehicle's clock is frozen, the rows.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 
 use mavlink::dialects::ardupilotmega::{self as apm, MavMessage};
 
@@ -236,7 +236,9 @@ pub struct Assembler {
     sticky: Vec<(Field, f64)>,
     /// Each field's value in the last row that had one, with that row's time ([`HOLD_S`]).
     recent: Box<[(f64, f64); Field::COUNT]>,
-    pending: HashMap<String, (f64, String, &'static str)>,
+    /// Requests not yet answered, by key; in key order, so the rows list the ones still
+    /// waiting in the same order every run.
+    pending: BTreeMap<String, (f64, String, &'static str)>,
     last_seen: HashMap<&'static str, f64>,
     gap_next: bool,
     samples: Vec<Sample>,
@@ -297,7 +299,7 @@ impl Assembler {
             identity: IdentityTracker::new(),
             sticky: Vec::new(),
             recent: Box::new([(f64::NAN, f64::NAN); Field::COUNT]),
-            pending: HashMap::new(),
+            pending: BTreeMap::new(),
             last_seen: HashMap::new(),
             gap_next: false,
             samples: Vec::new(),

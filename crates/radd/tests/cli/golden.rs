@@ -13,13 +13,15 @@ use crate::common;
 const DIGESTS: &str = "crates/radd/tests/cli/golden/outputs.sha256";
 
 /// Logs of every reader and outcome: a crash and a sensor fault (alerts), a quiet flight,
-/// a real copter's tlog, a DataFlash log.
-const LOGS: [&str; 5] = [
+/// a real copter's tlog, a DataFlash log, and a submarine that leaves several commands
+/// unanswered at once (each row lists them: in the same order every run).
+const LOGS: [&str; 6] = [
     "fixtures/sitl/motor_failure_crash_01.tlog",
     "fixtures/sitl/baro_failure_01.tlog",
     "fixtures/sitl/normal_01.tlog",
     "fixtures/real/dronekit-copter-flight.tlog",
     "fixtures/sitl/dataflash/motor_failure_crash_01.BIN",
+    "fixtures/real/ardusub-small.tlog",
 ];
 
 fn commands() -> Vec<Vec<String>> {
