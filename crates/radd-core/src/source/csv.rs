@@ -143,6 +143,12 @@ impl CsvReader<Input> {
     }
 }
 
+/// Whether a text that [`super::sniff`] took for CSV is a log: its header names a column
+/// radd knows. Other comma-separated text (a JSON file, notes) is not.
+pub fn is_a_log(head: &[u8]) -> bool {
+    CsvReader::new(String::new(), head).is_ok()
+}
+
 impl<R: Read> CsvReader<R> {
     /// Reads the header from `input`; `origin` names the input in problems.
     pub fn new(origin: String, input: R) -> io::Result<CsvReader<R>> {

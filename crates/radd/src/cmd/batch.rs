@@ -17,7 +17,7 @@ use serde_json::json;
 use radd_core::StopToken;
 use radd_core::judge::engine::Judge;
 use radd_core::judge::window::{Alert, AlertState, SeverityFilter};
-use radd_core::source::sniff;
+use radd_core::source::{FileKind, sniff};
 use radd_core::telemetry::Phase;
 use radd_core::text::sanitize;
 use radd_tui::format::{count, fmt_t};
@@ -181,13 +181,17 @@ fn find_logs(named: &[PathBuf]) -> anyhow::Result<Found> {
     Ok(Found { logs, unreadable })
 }
 
-/// A file in a searched directory counts when a reader knows its first bytes; others
-/// (notes, parameter files, pictures) are passed over.
+/// A file in a searched directory counts when a reader knows its first bytes, and, for
+/// text, when its CSV header names a column radd knows; others (notes, labels in JSON,
+/// parameter files, pictures) are passed over.
 fn looks_like_a_log(path: &Path) -> bool {
     let mut head = Vec::with_capacity(4096);
     File::open(path)
         .and_then(|f| f.take(4096).read_to_end(&mut head))
-        .is_ok_and(|_| sniff(&head).is_some())
+        .is_ok_and(|_| match sniff(&head) {
+            Some(FileKind::Csv) => radd_core::source::csv::is_a_log(&head),
+            kind => kind.is_some(),
+        })
 }
 
 fn judge_log(path: &Path, args: &CheckArgs, judge: Judge, stop: &StopToken) -> LogReport {

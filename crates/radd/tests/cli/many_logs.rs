@@ -109,6 +109,13 @@ fn a_directory_is_searched_for_logs_by_their_content() {
     )
     .expect("write");
     std::fs::write(nested.join("photo.jpg"), [0xFF, 0xD8, 0xFF, 0xE0, 0, 0x10]).expect("write");
+    // Comma-separated text that is no log: labels in JSON, a parameter file.
+    std::fs::write(
+        dir.path().join("labels.json"),
+        "{\"flights\": [{\"file\": \"flight-a\", \"kind\": \"fault\"}]}\n",
+    )
+    .expect("write");
+    std::fs::write(nested.join("copter.param"), "FRAME_CLASS,2\nFRAME_TYPE,1\n").expect("write");
     let out = crate::radd()
         .arg("check")
         .arg(dir.path())
