@@ -53,9 +53,10 @@ impl LandedTracker {
     /// Also marks the rows between the ground and the air ([`GroundTransition`]).
     pub fn update(&mut self, row: &mut Row, kind: VehicleKind) {
         self.place(row, kind);
-        row.transition = match kind {
-            VehicleKind::Submarine | VehicleKind::Boat | VehicleKind::Rover => None,
-            _ => self.transition(row),
+        row.transition = if kind.flies() {
+            self.transition(row)
+        } else {
+            None
         };
     }
 
@@ -83,10 +84,7 @@ impl LandedTracker {
         let span = crate::phase::row_span(row.t, self.last_t);
         self.last_t = Some(row.t);
         let said = row.get(Field::Landed);
-        if matches!(
-            kind,
-            VehicleKind::Submarine | VehicleKind::Boat | VehicleKind::Rover
-        ) {
+        if !kind.flies() {
             if let (None, Some(armed)) = (said, row.armed) {
                 row.set(Field::Landed, if armed { 0.0 } else { 1.0 });
             }

@@ -9,8 +9,8 @@
 //! | from | to | when |
 //! |---|---|---|
 //! | any | INITIALISATION | disarmed (or armed state unknown and never armed), or on the ground: an armed vehicle that has not left the ground, or has touched down |
-//! | INITIALISATION | TAKEOFF | lift-off: airborne after being on the ground |
-//! | INITIALISATION | the phase the mode implies | airborne in the stream's first rows (joined in flight): AUTO → ON MISSION, RTL → RETURN TO ORIGIN, LAND → LANDING, else MANUAL |
+//! | INITIALISATION | TAKEOFF | lift-off: airborne after being on the ground, for a vehicle that flies |
+//! | INITIALISATION | the phase the mode implies | airborne in the stream's first rows (joined in flight), or a submarine, boat or rover under way: AUTO → ON MISSION, RTL → RETURN TO ORIGIN, LAND → LANDING, else MANUAL |
 //! | TAKEOFF, ON MISSION, MANUAL | LANDING | mode LAND |
 //! | TAKEOFF, ON MISSION, MANUAL | RETURN TO ORIGIN | mode RTL / SMART_RTL / AUTO_RTL |
 //! | TAKEOFF | ON MISSION | AUTO, and the takeoff item is done: `MISSION_ITEM_REACHED` of the first item, or the current item moved past it |
@@ -27,6 +27,7 @@
 //! forgotten at disarm, so a second flight in one stream gets the phases it gets alone.
 
 use crate::telemetry::{Field, Phase, Row};
+use crate::vehicle::VehicleKind;
 
 const DESCENT_RATE: f64 = 0.3;
 const HOME_RADIUS_M: f64 = 10.0;
@@ -83,8 +84,9 @@ impl PhaseTracker {
         self.phase
     }
 
-    /// Decides the row's phase and writes it into the row.
-    pub fn update(&mut self, row: &mut Row) -> Phase {
+    /// Decides the row's phase and writes it into the row. A vehicle of a `kind` that
+    /// does not fly has no TAKEOFF: under way, it is in the phase its mode implies.
+    pub fn update(&mut self, row: &mut Row, kind: VehicleKind) -> Phase {
         if row.phase_given {
             self.phase = Some(row.phase);
             return row.phase;
@@ -97,13 +99,13 @@ impl PhaseTracker {
         }
         self.span = row_span(row.t, self.last_t);
         self.last_t = Some(row.t);
-        let phase = self.next_phase(row);
+        let phase = self.next_phase(row, kind.flies());
         self.phase = Some(phase);
         row.phase = phase;
         phase
     }
 
-    fn next_phase(&mut self, row: &Row) -> Phase {
+    fn next_phase(&mut self, row: &Row, flies: bool) -> Phase {
         use Phase::{Initialisation, Landing, Manual, OnMission, ReturnToOrigin, Takeoff};
         if !self.armed {
             self.forget_flight();
@@ -137,10 +139,10 @@ impl PhaseTracker {
             if self.first_item.is_none() {
                 self.first_item = seq;
             }
-            if self.seen_ground {
+            if self.seen_ground && flies {
                 return Takeoff;
             }
-            // In the air at the first row: the stream joined a flight.
+            // In the air at the first row (the stream joined a flight), or under way.
             self.seen_ground = true;
             self.takeoff_done = true;
             return if is_land_mode(&mode) {
@@ -310,7 +312,7 @@ mod tests {
             r.set(Field::RelativeAlt, alt);
             r.set(Field::Climb, 0.0);
             landed.update(&mut r, VehicleKind::Multirotor);
-            seen.push(phases.update(&mut r));
+            seen.push(phases.update(&mut r, VehicleKind::Multirotor));
         }
         assert_eq!(
             seen,
@@ -323,6 +325,42 @@ mod tests {
                 Manual,
                 Manual,
                 Manual
+            ]
+        );
+    }
+
+    #[test]
+    fn a_vehicle_that_does_not_fly_is_under_way_in_its_modes_phase_without_a_takeoff() {
+        let mut landed = LandedTracker::new();
+        let mut phases = PhaseTracker::new();
+        let mut seen = Vec::new();
+        // A submarine: disarmed at the surface, armed and diving in MANUAL, then a
+        // mission in AUTO, then disarmed.
+        let steps: [(bool, &str, f64); 6] = [
+            (false, "MANUAL", 0.0),
+            (true, "MANUAL", 0.0),
+            (true, "MANUAL", -3.0),
+            (true, "AUTO", -5.0),
+            (true, "AUTO", -5.0),
+            (false, "MANUAL", 0.0),
+        ];
+        for (i, (armed, mode, alt)) in steps.into_iter().enumerate() {
+            let mut r = Row::empty(i as f64 * 5.0);
+            r.armed = Some(armed);
+            r.mode = Some(mode.into());
+            r.set(Field::RelativeAlt, alt);
+            landed.update(&mut r, VehicleKind::Submarine);
+            seen.push(phases.update(&mut r, VehicleKind::Submarine));
+        }
+        assert_eq!(
+            seen,
+            [
+                Initialisation,
+                Manual,
+                Manual,
+                Phase::OnMission,
+                Phase::OnMission,
+                Initialisation
             ]
         );
     }

@@ -167,7 +167,7 @@ impl RowStream {
                 vehicle.cells,
                 vehicle.angle_max(),
             );
-            self.tracker.update(&mut row);
+            self.tracker.update(&mut row, vehicle.kind);
             self.ready.push_back(Item::Row(Box::new(row)));
         }
         self.assembler.take_notices(&mut self.notices);

@@ -43,6 +43,16 @@ impl VehicleKind {
         VehicleKind::Unknown,
     ];
 
+    /// Whether the vehicle leaves the ground: a submarine, boat or rover is under way
+    /// while armed, and has no take-off or touch-down. A kind not yet known is taken to
+    /// fly (radd's vehicles are mostly multirotors).
+    pub fn flies(self) -> bool {
+        !matches!(
+            self,
+            VehicleKind::Submarine | VehicleKind::Boat | VehicleKind::Rover
+        )
+    }
+
     /// The kind [`VehicleKind::name`] names.
     pub fn from_name(name: &str) -> Option<VehicleKind> {
         VehicleKind::ALL.into_iter().find(|k| k.name() == name)
