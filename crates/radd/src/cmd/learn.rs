@@ -86,8 +86,9 @@ fn say_defaults_alert(log: &Path, alerts: &[Alert]) {
     let n = alerts.len();
     eprintln!(
         "radd: {}: the defaults raise {n} alert{} on this flight, learnt from as normal; a \
-         profile adds to the defaults and does not quiet them (if this is normal for the \
-         vehicle, change the rule in a copy of the defaults and judge with --rules):",
+         profile adds to the defaults and does not quiet them (leave the flight out, or, if \
+         this is normal for the vehicle, change the rule in a copy of the defaults and judge \
+         with --rules):",
         log.display(),
         if n == 1 { "" } else { "s" },
     );
