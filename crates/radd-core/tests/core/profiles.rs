@@ -87,7 +87,8 @@ fn a_saved_profile_judges_as_the_one_learnt() {
 
 #[test]
 fn one_flight_is_enough_and_a_hexa_sets_a_quad_profile_aside() {
-    let p = learnt(&["fixtures/sitl/normal_06.tlog"], "quad1.json");
+    // A flight whose mission is long enough (196 one-second rows) for ranges of its own.
+    let p = learnt(&["fixtures/sitl/normal_07.tlog"], "quad1.json");
     assert!(!p.rules.is_empty(), "one flight mines no rule");
     let hexa = flight("fixtures/sitl-frames/f_hexa_normal_01.tlog");
     assert_eq!(hexa.vehicle.motors, Some(6));

@@ -397,3 +397,48 @@ pub fn report() {
         }
     }
 }
+
+/// A range that holds 99 % of a phase's rows leaves 1 % out: with fewer than 100 rows that
+/// is not a row, and the range is only the few rows' extremes. A profile learnt from one
+/// flight at 1 row/s has such phases (a take-off, a return home): they get no rules of
+/// their own.
+#[test]
+fn a_phase_is_mined_only_with_rows_enough_for_its_range_to_leave_one_out() {
+    use radd_core::judge::rules::Scope;
+    use radd_core::telemetry::Phase;
+
+    let mut f = radd_core::stream::read_flight_at(
+        &common::at("fixtures/sitl/normal_07.tlog"),
+        radd_core::judge::profile::LEARN_RATE_HZ,
+    )
+    .unwrap();
+    f.name = "normal_07".into();
+    let config = MineConfig {
+        min_flights: 1,
+        ..MineConfig::default()
+    };
+    let rules = mine::mine(std::slice::from_ref(&f), &config, "test").rules;
+    let rows_in = |p: Phase| f.rows.iter().filter(|r| r.phase == p).count();
+    let ruled = |p: Phase| rules.iter().filter(|r| r.scope == Scope::Phase(p)).count();
+    let short: Vec<Phase> = Phase::ALL
+        .into_iter()
+        .filter(|p| (1..100).contains(&rows_in(*p)))
+        .collect();
+    assert!(!short.is_empty(), "the flight has a phase under 100 rows");
+    for p in short {
+        assert_eq!(ruled(p), 0, "{p}: {} rows, yet mined", rows_in(p));
+    }
+    // The one phase long enough is mined: its ranges are rules of their own, or, where
+    // the short phases' rows lie within them too, universal.
+    let long: Vec<Phase> = Phase::ALL
+        .into_iter()
+        .filter(|p| rows_in(*p) >= 100)
+        .collect();
+    assert_eq!(long, [Phase::OnMission]);
+    let universal = rules.iter().filter(|r| r.scope == Scope::Universal).count();
+    assert!(
+        ruled(Phase::OnMission) + universal > 10,
+        "{} rules ON MISSION, {universal} universal",
+        ruled(Phase::OnMission)
+    );
+}

@@ -84,6 +84,10 @@ pub struct LearnArgs {
     /// Where to write the profile (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Say every problem in the input with its place (byte, line), not the first of each
+    /// kind and a count of the rest.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
     /// Rows per second to learn at. The profile judges rows of this length; learnt from six
     /// flights or more (two held back to set its thresholds) it is judged at 5 rows/s by
     /// default, else at this rate.
@@ -108,10 +112,16 @@ pub struct MineArgs {
     /// Where to write the rules (TOML).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Say every problem in the input with its place (byte, line), not the first of each
+    /// kind and a count of the rest.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
     /// Smallest share of all rows a {phase, field bin} itemset needs to be frequent.
     #[arg(long, default_value_t = MineConfig::default().min_support)]
     pub min_support: f64,
-    /// Smallest share of a phase's rows a rule must hold on.
+    /// Smallest share of a phase's rows a rule must hold on. A phase is mined only when the
+    /// share left out is a row at least (100 rows at 0.99): with fewer, the range would be
+    /// the rows' extremes.
     #[arg(long, default_value_t = MineConfig::default().min_confidence)]
     pub min_confidence: f64,
     /// Widen each bound by this fraction of the mined range (plus a per-unit floor).
@@ -380,6 +390,10 @@ pub struct TrainArgs {
     /// Where to write the model (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Say every problem in the input with its place (byte, line), not the first of each
+    /// kind and a count of the rest.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
     /// `paper`, `extended`, or a comma-separated list of feature names.
     #[arg(long, default_value = "extended")]
     pub features: String,

@@ -7,35 +7,19 @@ use radd_core::judge::engine::{EngineConfig, alerts_of_file};
 use radd_core::judge::profile::{self, LearnError};
 use radd_core::judge::window::{self, Alert};
 use radd_core::source::{OpenOptions, open_file};
-use radd_core::stream::{ReadError, read_flight_at};
 use radd_core::telemetry::DEFAULT_RATE_HZ;
 use radd_core::text::sanitize;
 use radd_tui::format::fmt_t;
 
 use super::outcome::Outcome;
+use super::stream::read_flights;
 use crate::cli::LearnArgs;
 
 /// # Errors
 /// A log that cannot be read or has no rows, flights of different vehicles, training that
 /// fails, or the profile cannot be written.
 pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
-    let mut flights = Vec::with_capacity(args.logs.len());
-    for log in &args.logs {
-        let flight = match read_flight_at(log, args.rate) {
-            Ok(f) => f,
-            Err(ReadError::NoRows { problems, .. }) => {
-                for p in &problems {
-                    eprintln!("radd: {}", sanitize(p));
-                }
-                anyhow::bail!("{}: no rows", log.display());
-            }
-            Err(e) => return Err(e.into()),
-        };
-        for p in &flight.problems {
-            eprintln!("radd: {}", sanitize(p));
-        }
-        flights.push(flight);
-    }
+    let flights = read_flights(&args.logs, args.rate, args.verbose)?;
     let command: Vec<String> = std::env::args().map(|a| sanitize(&a)).collect();
     let name = args.output.display().to_string();
     let created = radd_core::files::rfc3339_utc(std::time::SystemTime::now());

@@ -1,12 +1,11 @@
 //! `radd mine`: range rules mined from normal flights.
 
-use std::path::Path;
-
+use radd_core::judge::profile::LEARN_RATE_HZ;
 use radd_core::judge::rules::mine::{self, MineConfig, MineConfigError};
-use radd_core::stream::{ReadError, read_flight};
 use radd_core::telemetry::Field;
 
 use super::outcome::Outcome;
+use super::stream::read_flights;
 use crate::cli::MineArgs;
 
 /// # Errors
@@ -44,23 +43,7 @@ pub fn run(args: &MineArgs) -> anyhow::Result<Outcome> {
     config
         .validate()
         .map_err(|e| anyhow::anyhow!(flag_message(e)))?;
-    let mut flights = Vec::with_capacity(args.logs.len());
-    for log in &args.logs {
-        let flight = match read_flight(Path::new(log)) {
-            Ok(f) => f,
-            Err(ReadError::NoRows { problems, .. }) => {
-                for p in &problems {
-                    eprintln!("radd: {p}");
-                }
-                anyhow::bail!("{log}: no rows");
-            }
-            Err(e) => return Err(e.into()),
-        };
-        for p in &flight.problems {
-            eprintln!("radd: {p}");
-        }
-        flights.push(flight);
-    }
+    let flights = read_flights(&args.logs, LEARN_RATE_HZ, args.verbose)?;
     let command = mine::command_line(&args.logs, &args.output.display().to_string(), &config);
     let mined = mine::mine(&flights, &config, &command);
     let text = mine::to_toml(&mined);

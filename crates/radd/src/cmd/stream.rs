@@ -2,6 +2,7 @@
 //! what the stream says besides rows, the loop that judges it, and the summary line.
 
 use std::io::Write as _;
+use std::path::Path;
 use std::time::Duration;
 
 use radd_core::StopToken;
@@ -10,7 +11,7 @@ use radd_core::judge::matrix::Judged;
 use radd_core::judge::window::Change;
 use radd_core::source::live::LinkOptions;
 use radd_core::source::{OpenOptions, live};
-use radd_core::stream::{Note, RowStream};
+use radd_core::stream::{Flight, Note, ReadError, RowStream, read_flight_at};
 use radd_core::telemetry::{AssemblerConfig, DEFAULT_RATE_HZ};
 use radd_core::text::sanitize;
 use radd_core::vehicle::{Vehicle, VehicleKind};
@@ -189,6 +190,45 @@ impl Say {
         self.repeats();
         self.kept.take().unwrap_or_default()
     }
+}
+
+/// Reads whole logs for the commands that learn from them (`learn`, `mine`, `train`) at
+/// `rate_hz` rows a second, saying their input problems as `check` does: the first of
+/// each kind as it comes, the rest counted (each one with `verbose`).
+///
+/// # Errors
+/// A log cannot be read, or gives no rows.
+pub fn read_flights<P: AsRef<Path>>(
+    logs: &[P],
+    rate_hz: f64,
+    verbose: bool,
+) -> anyhow::Result<Vec<Flight>> {
+    let mut say = Say::stderr(verbose);
+    let mut flights = Vec::with_capacity(logs.len());
+    for log in logs {
+        let log = log.as_ref();
+        match read_flight_at(log, rate_hz) {
+            Ok(flight) => {
+                for p in &flight.problems {
+                    say.problem(p);
+                }
+                flights.push(flight);
+            }
+            Err(ReadError::NoRows { problems, .. }) => {
+                for p in &problems {
+                    say.problem(p);
+                }
+                say.repeats();
+                anyhow::bail!("{}: no rows", log.display());
+            }
+            Err(e) => {
+                say.repeats();
+                return Err(e.into());
+            }
+        }
+    }
+    say.repeats();
+    Ok(flights)
 }
 
 /// What the stream says besides rows.

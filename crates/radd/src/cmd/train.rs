@@ -5,10 +5,11 @@ use radd_core::judge::ensemble::features::parse_feature_list;
 use radd_core::judge::ensemble::kmeans::KMeansDetector;
 use radd_core::judge::ensemble::model::MODELS;
 use radd_core::judge::ensemble::{Model, TrainConfig, VoteConfig};
-use radd_core::stream::read_flight;
+use radd_core::judge::profile::LEARN_RATE_HZ;
 use radd_core::text::sanitize;
 
 use super::outcome::Outcome;
+use super::stream::read_flights;
 use crate::cli::TrainArgs;
 
 /// # Errors
@@ -34,11 +35,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
     }
     cfg.set_params::<KMeansDetector>(|p| p.k = args.k)?;
     cfg.set_params::<DbscanDetector>(|p| p.eps = args.eps)?;
-    let flights = args
-        .logs
-        .iter()
-        .map(|p| read_flight(p))
-        .collect::<Result<Vec<_>, _>>()?;
+    let flights = read_flights(&args.logs, LEARN_RATE_HZ, args.verbose)?;
     let command: Vec<String> = std::env::args().map(|a| sanitize(&a)).collect();
     let model = Model::train(&flights, &cfg, &command.join(" "))?;
     model.save(&args.output)?;

@@ -274,6 +274,10 @@ fn learn_names_what_the_defaults_alert_on_a_flight_given_as_normal() {
         "the first three alerts, each naming the pack: {err}"
     );
     assert!(said.contains(&"radd:   and 2 more"), "{err}");
+    // Its 1313 stretches of damaged bytes are said as `check` says them: the first of
+    // each kind, then a count.
+    assert!(err.contains("1312 more problems like"), "{err}");
+    assert!(err.lines().count() < 15, "{err}");
 }
 
 #[test]

@@ -567,8 +567,8 @@ fn mining_degenerate_input_gives_few_rules_and_no_panic() {
     use radd_core::stream::Flight;
     let cfg = MineConfig::default();
     assert!(mine::mine(&[], &cfg, "none").rules.is_empty());
-    // Three flights of one constant hover row each: not enough variety for a range
-    // beyond the floor, but every rule must be valid and hold on the rows.
+    // Three flights of 50 rows of one constant hover each: not enough variety for a
+    // range beyond the floor, but every rule must be valid and hold on the rows.
     let mut r = Row::empty(0.0);
     r.phase = Phase::OnMission;
     r.set(Field::Throttle, 40.0);
@@ -576,7 +576,7 @@ fn mining_degenerate_input_gives_few_rules_and_no_panic() {
     let flights: Vec<Flight> = (0..3)
         .map(|i| Flight {
             name: format!("f{i}"),
-            rows: vec![r.clone()],
+            rows: vec![r.clone(); 50],
             problems: vec![],
             vehicle: radd_core::vehicle::Vehicle::default(),
         })
@@ -588,8 +588,17 @@ fn mining_degenerate_input_gives_few_rules_and_no_panic() {
     let text = mine::to_toml(&mined);
     let back = RuleSet::from_toml_str("const.toml", &text).unwrap();
     assert_eq!(back.len(), 1);
-    // Fewer flights than --min-flights: nothing to say.
+    // Fewer flights than --min-flights (with rows enough): nothing to say.
     assert!(mine::mine(&flights[..2], &cfg, "two").rules.is_empty());
+    // Rows too few for a 99 % range to leave one out: nothing to say either.
+    let short: Vec<Flight> = flights
+        .iter()
+        .map(|f| Flight {
+            rows: f.rows[..30].to_vec(),
+            ..f.clone()
+        })
+        .collect();
+    assert!(mine::mine(&short, &cfg, "short").rules.is_empty());
 }
 
 #[test]
@@ -620,7 +629,7 @@ fn mine_command_writes_a_file_lint_accepts() {
         "the header names the options used"
     );
     let set = RuleSet::load(std::slice::from_ref(&out)).unwrap();
-    assert!(set.len() > 100, "{}", set.len());
+    assert!(set.len() > 50, "{}", set.len());
     for r in set.rules() {
         let radd_core::judge::rules::Provenance::Mined {
             source,
@@ -633,8 +642,9 @@ fn mine_command_writes_a_file_lint_accepts() {
             panic!("{}", r.id)
         };
         assert_eq!(source.flights.len(), 3);
+        // A range holding 99 % of its rows was mined from 100 rows or more.
         assert!(
-            *rows > 0 && *flights >= 1 && *flights <= 3 && *confidence >= 0.99,
+            *rows >= 99 && *flights >= 1 && *flights <= 3 && *confidence >= 0.99,
             "{}",
             r.id
         );

@@ -181,6 +181,14 @@ impl MineConfig {
         Ok(())
     }
 
+    /// Whether `rows` of a phase can say where its range ends: a range that holds
+    /// `min_confidence` of the rows leaves the rest out, and that rest must be a row at
+    /// least (100 rows for 99 %). With fewer, the range is the few rows' extremes, not
+    /// the phase's.
+    pub fn enough_rows(&self, rows: u64) -> bool {
+        rows as f64 * (1.0 - self.min_confidence) >= 1.0 - 1e-9 || self.min_confidence >= 1.0
+    }
+
     /// The absolute widening for a unit.
     pub fn floor(&self, unit: &str) -> f64 {
         self.floors
@@ -384,7 +392,7 @@ pub fn mine(flights: &[Flight], config: &MineConfig, command: &str) -> Mined {
                 .collect();
             let n = values.len() as u64;
             let in_flights: BTreeSet<usize> = values.iter().map(|(i, _)| *i).collect();
-            if in_flights.len() < config.min_flights {
+            if in_flights.len() < config.min_flights || !config.enough_rows(n) {
                 continue;
             }
             let nb = freq.len();
