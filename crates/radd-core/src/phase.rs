@@ -285,37 +285,45 @@ mod tests {
     use super::*;
     use crate::landed::LandedTracker;
     use crate::vehicle::VehicleKind;
-    use Phase::{Initialisation, Manual, Takeoff};
+    use Phase::{Initialisation, Manual, OnMission, Takeoff};
+
+    /// The phases of rows 5 s apart, each (armed, mode, height above home), holding
+    /// still, as the stream decides them for a vehicle of `kind`.
+    fn phases_of(steps: &[(Option<bool>, &str, f64)], kind: VehicleKind) -> Vec<Phase> {
+        let mut landed = LandedTracker::new();
+        let mut phases = PhaseTracker::new();
+        steps
+            .iter()
+            .enumerate()
+            .map(|(i, (armed, mode, alt))| {
+                let mut r = Row::empty(i as f64 * 5.0);
+                r.armed = *armed;
+                r.mode = Some((*mode).into());
+                r.set(Field::RelativeAlt, *alt);
+                r.set(Field::Climb, 0.0);
+                landed.update(&mut r, kind);
+                phases.update(&mut r, kind)
+            })
+            .collect()
+    }
 
     #[test]
     fn rows_whose_armed_state_a_break_left_unknown_keep_the_flight_going() {
-        let mut landed = LandedTracker::new();
-        let mut phases = PhaseTracker::new();
-        let mut seen = Vec::new();
         // Armed on the ground, a climb to 10 m in STABILIZE; then a break in the link:
         // the rows after it know the height but not yet the armed state (the next
         // HEARTBEAT tells it), and then it is known again.
-        let steps: [(Option<bool>, f64); 8] = [
-            (Some(false), 0.0),
-            (Some(true), 0.0),
-            (Some(true), 5.0),
-            (Some(true), 10.0),
-            (Some(true), 10.0),
-            (None, 10.0),
-            (None, 10.0),
-            (Some(true), 10.0),
+        let steps = [
+            (Some(false), "STABILIZE", 0.0),
+            (Some(true), "STABILIZE", 0.0),
+            (Some(true), "STABILIZE", 5.0),
+            (Some(true), "STABILIZE", 10.0),
+            (Some(true), "STABILIZE", 10.0),
+            (None, "STABILIZE", 10.0),
+            (None, "STABILIZE", 10.0),
+            (Some(true), "STABILIZE", 10.0),
         ];
-        for (i, (armed, alt)) in steps.into_iter().enumerate() {
-            let mut r = Row::empty(i as f64 * 5.0);
-            r.armed = armed;
-            r.mode = Some("STABILIZE".into());
-            r.set(Field::RelativeAlt, alt);
-            r.set(Field::Climb, 0.0);
-            landed.update(&mut r, VehicleKind::Multirotor);
-            seen.push(phases.update(&mut r, VehicleKind::Multirotor));
-        }
         assert_eq!(
-            seen,
+            phases_of(&steps, VehicleKind::Multirotor),
             [
                 Initialisation,
                 Initialisation,
@@ -331,35 +339,24 @@ mod tests {
 
     #[test]
     fn a_vehicle_that_does_not_fly_is_under_way_in_its_modes_phase_without_a_takeoff() {
-        let mut landed = LandedTracker::new();
-        let mut phases = PhaseTracker::new();
-        let mut seen = Vec::new();
         // A submarine: disarmed at the surface, armed and diving in MANUAL, then a
         // mission in AUTO, then disarmed.
-        let steps: [(bool, &str, f64); 6] = [
-            (false, "MANUAL", 0.0),
-            (true, "MANUAL", 0.0),
-            (true, "MANUAL", -3.0),
-            (true, "AUTO", -5.0),
-            (true, "AUTO", -5.0),
-            (false, "MANUAL", 0.0),
+        let steps = [
+            (Some(false), "MANUAL", 0.0),
+            (Some(true), "MANUAL", 0.0),
+            (Some(true), "MANUAL", -3.0),
+            (Some(true), "AUTO", -5.0),
+            (Some(true), "AUTO", -5.0),
+            (Some(false), "MANUAL", 0.0),
         ];
-        for (i, (armed, mode, alt)) in steps.into_iter().enumerate() {
-            let mut r = Row::empty(i as f64 * 5.0);
-            r.armed = Some(armed);
-            r.mode = Some(mode.into());
-            r.set(Field::RelativeAlt, alt);
-            landed.update(&mut r, VehicleKind::Submarine);
-            seen.push(phases.update(&mut r, VehicleKind::Submarine));
-        }
         assert_eq!(
-            seen,
+            phases_of(&steps, VehicleKind::Submarine),
             [
                 Initialisation,
                 Manual,
                 Manual,
-                Phase::OnMission,
-                Phase::OnMission,
+                OnMission,
+                OnMission,
                 Initialisation
             ]
         );
