@@ -121,9 +121,10 @@ pub enum LearnError {
 }
 
 /// How [`learn`] mines and trains for `flights` normal flights: the defaults, except that
-/// every phase one flight shows is mined when there are fewer flights than the miner
-/// asks for, and with fewer than three flights every flight is fitted on (none is held
-/// back to set the thresholds).
+/// a phase one flight shows is mined (given its rows are enough,
+/// [`MineConfig::enough_rows`]) when there are fewer flights than the miner asks for,
+/// and with fewer than three flights every flight is fitted on (none is held back: the
+/// thresholds are cross-fitted on the flights' own blocks).
 pub fn learn_configs(flights: usize) -> (MineConfig, TrainConfig) {
     let mine_default = MineConfig::default();
     let mine = MineConfig {
@@ -133,6 +134,7 @@ pub fn learn_configs(flights: usize) -> (MineConfig, TrainConfig) {
     let mut train = TrainConfig::default();
     if flights < 3 {
         train.holdout_every = 0;
+        train.cross_fit = true;
     }
     (mine, train)
 }

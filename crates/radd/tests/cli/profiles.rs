@@ -280,6 +280,38 @@ fn learn_names_what_the_defaults_alert_on_a_flight_given_as_normal() {
     assert!(err.lines().count() < 15, "{err}");
 }
 
+/// With no flight held back, the thresholds are set on rows a fit never saw: a profile of
+/// normal_01 alone keeps two other missions quiet. With thresholds set on its own
+/// training rows it raised three alerts on each.
+#[test]
+fn a_one_flight_profile_sets_its_thresholds_on_rows_it_was_not_fitted_on() {
+    let path = scratch().join("normal_01.json");
+    let out = learn(&[&sitl("normal_01.tlog")], &[], &path);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let from = v["model"]["thresholds_from"].as_str().unwrap();
+    assert!(from.contains("block"), "{from}");
+    for other in ["normal_08.tlog", "normal_19.tlog"] {
+        let (lines, err) = radd_json(
+            &[
+                "check",
+                &sitl(other),
+                "--profile",
+                path_str(&path),
+                "--format",
+                "jsonl",
+            ],
+            0,
+        );
+        assert!(alerts(&lines).is_empty(), "{other}: {err}");
+    }
+}
+
 #[test]
 fn flights_of_two_vehicles_make_no_profile() {
     let path = scratch().join("mixed.json");

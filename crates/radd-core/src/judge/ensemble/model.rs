@@ -47,6 +47,16 @@ pub const FORMAT: &str = "radd-ensemble";
 /// detectors under fixed keys, weights as a list) are read and converted.
 pub const FORMAT_VERSION: u32 = 2;
 
+/// Length of the blocks a flight is cut into when no flight is held back to set the
+/// thresholds ([`Model::calibrate_cross_fitted`]): longer than the alert window and the
+/// seconds over which a vehicle's state carries from row to row, so that a scored row's
+/// neighbours were not fitted on.
+pub const CROSS_FIT_BLOCK_S: f64 = 10.0;
+
+/// How many folds the blocks are dealt into: each is scored by a model fitted on the
+/// others.
+pub const CROSS_FIT_FOLDS: usize = 5;
+
 /// Everything `radd train` can be told.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -61,6 +71,9 @@ pub struct TrainConfig {
     pub holdout_every: usize,
     /// Each detector's threshold is this quantile of its scores on held-back rows.
     pub quantile: f64,
+    /// With no flight held back, set the thresholds on rows a fit never saw all the same
+    /// ([`Model::calibrate_cross_fitted`]) instead of on the training rows.
+    pub cross_fit: bool,
     pub seed: u64,
     /// Most training rows the detectors keep (seeded sample): bounds the cost of scoring a
     /// row, which scans them all, whatever the size of the training set.
@@ -83,6 +96,7 @@ impl Default for TrainConfig {
             include_initialisation: false,
             holdout_every: 3,
             quantile: 0.99,
+            cross_fit: false,
             seed: 1,
             max_rows: 2000,
             params,
@@ -457,6 +471,12 @@ impl Model {
     /// rows the fit never saw. Returns the number of rows scored.
     pub fn calibrate(&mut self, flights: &[&[Row]], q: f64) -> usize {
         let mut scores: Vec<Vec<f64>> = vec![Vec::new(); self.detectors.len()];
+        self.collect_scores(flights, &mut scores);
+        self.set_thresholds(&scores, q, "rows of held-back flights")
+    }
+
+    /// Each detector's scores on `flights`, appended to `scores`.
+    fn collect_scores(&self, flights: &[&[Row]], scores: &mut [Vec<f64>]) {
         for rows in flights {
             for v in self.score_rows(rows) {
                 for (s, vote) in scores.iter_mut().zip(&v.votes) {
@@ -464,17 +484,81 @@ impl Model {
                 }
             }
         }
+    }
+
+    /// Sets each detector's threshold to the `q` quantile of its `scores` (on rows the
+    /// fit never saw, `of_what`); returns how many rows they are. With none, the
+    /// thresholds stay.
+    fn set_thresholds(&mut self, scores: &[Vec<f64>], q: f64, of_what: &str) -> usize {
         let n = scores.first().map_or(0, Vec::len);
         if n == 0 {
             return 0;
         }
-        for (d, s) in self.detectors.iter_mut().zip(&scores) {
+        for (d, s) in self.detectors.iter_mut().zip(scores) {
             d.set_threshold(quantile(s, q));
         }
         self.sanitise_thresholds();
-        self.thresholds_from =
-            format!("quantile {q} of each detector's scores on {n} rows of held-back flights");
+        self.thresholds_from = format!("quantile {q} of each detector's scores on {n} {of_what}");
         n
+    }
+
+    /// With no flight held back, the thresholds still come from rows a fit never saw: of
+    /// two flights or more, each flight is scored by a model fitted on the others; a
+    /// single flight is cut into blocks of [`CROSS_FIT_BLOCK_S`], dealt into
+    /// [`CROSS_FIT_FOLDS`] folds, and each fold is scored by a model fitted on the rest.
+    /// Scored on the rows it was fitted on, a detector puts its threshold inside the noise
+    /// of those very rows, and the next flight's ordinary rows cross it.
+    fn calibrate_cross_fitted(
+        &mut self,
+        registry: &Registry,
+        flights: &[&[Row]],
+        cfg: &TrainConfig,
+    ) -> Result<usize, TrainError> {
+        let phases = phases_for(cfg);
+        let by_flight = flights.len() >= 2;
+        let folds: Vec<Vec<&[Row]>> = if by_flight {
+            flights.iter().map(|rows| vec![*rows]).collect()
+        } else {
+            let mut folds = vec![Vec::new(); CROSS_FIT_FOLDS];
+            for rows in flights {
+                let t0 = rows.first().map_or(0.0, |r| r.t);
+                let block = |r: &Row| ((r.t - t0) / CROSS_FIT_BLOCK_S).floor();
+                for (k, b) in rows.chunk_by(|a, b| block(a) == block(b)).enumerate() {
+                    folds[k % CROSS_FIT_FOLDS].push(b);
+                }
+            }
+            folds
+        };
+        let mut scores: Vec<Vec<f64>> = vec![Vec::new(); self.detectors.len()];
+        for held in 0..folds.len() {
+            let mut raw = Points::new(cfg.features.len());
+            for rows in folds
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != held)
+                .flat_map(|(_, f)| f)
+            {
+                raw.data
+                    .extend_from_slice(&feature_rows(&cfg.features, &phases, rows).0.data);
+            }
+            // Too few rows to fit the other folds on: the training rows' thresholds stay.
+            let Ok(part) = Model::fit_with(registry, &raw, cfg) else {
+                return Ok(0);
+            };
+            part.collect_scores(&folds[held], &mut scores);
+        }
+        Ok(self.set_thresholds(
+            &scores,
+            cfg.quantile,
+            &if by_flight {
+                "rows of the fitted flights, each scored by a model fitted on the others"
+                    .to_string()
+            } else {
+                format!(
+                    "rows of the fitted flight, each {CROSS_FIT_BLOCK_S}-s block scored by a model fitted on the other folds"
+                )
+            },
+        ))
     }
 
     /// Trains the built-in detectors on whole flights: every `holdout_every`-th flight is
@@ -524,7 +608,17 @@ impl Model {
             )));
         }
         let mut model = Model::fit_with(registry, &raw, cfg)?;
-        let cal_rows = model.calibrate(&cal, cfg.quantile);
+        let cal_rows = if cal.is_empty() && cfg.cross_fit {
+            let fitted: Vec<&[Row]> = flights
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !hold(*i))
+                .map(|(_, f)| f.rows.as_slice())
+                .collect();
+            model.calibrate_cross_fitted(registry, &fitted, cfg)?
+        } else {
+            model.calibrate(&cal, cfg.quantile)
+        };
         model.provenance = Provenance {
             flights: fit_names,
             calibration_flights: cal_names,
