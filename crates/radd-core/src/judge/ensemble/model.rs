@@ -513,7 +513,7 @@ impl Model {
         registry: &Registry,
         flights: &[&[Row]],
         cfg: &TrainConfig,
-    ) -> Result<usize, TrainError> {
+    ) -> usize {
         let phases = phases_for(cfg);
         let by_flight = flights.len() >= 2;
         let folds: Vec<Vec<&[Row]>> = if by_flight {
@@ -543,11 +543,11 @@ impl Model {
             }
             // Too few rows to fit the other folds on: the training rows' thresholds stay.
             let Ok(part) = Model::fit_with(registry, &raw, cfg) else {
-                return Ok(0);
+                return 0;
             };
             part.collect_scores(&folds[held], &mut scores);
         }
-        Ok(self.set_thresholds(
+        self.set_thresholds(
             &scores,
             cfg.quantile,
             &if by_flight {
@@ -558,7 +558,7 @@ impl Model {
                     "rows of the fitted flight, each {CROSS_FIT_BLOCK_S}-s block scored by a model fitted on the other folds"
                 )
             },
-        ))
+        )
     }
 
     /// Trains the built-in detectors on whole flights: every `holdout_every`-th flight is
@@ -615,7 +615,7 @@ impl Model {
                 .filter(|(i, _)| !hold(*i))
                 .map(|(_, f)| f.rows.as_slice())
                 .collect();
-            model.calibrate_cross_fitted(registry, &fitted, cfg)?
+            model.calibrate_cross_fitted(registry, &fitted, cfg)
         } else {
             model.calibrate(&cal, cfg.quantile)
         };
