@@ -4,22 +4,9 @@
 //!
 //! "Flying" is [`Row::airborne`]: armed and not on the ground, where the ground comes from
 //! the autopilot's landed state or the height above where it armed
-//! ([`crate::landed::LandedTracker`]). Transitions (checked in this order on every row):
-//!
-//! | from | to | when |
-//! |---|---|---|
-//! | any | INITIALISATION | disarmed (or armed state unknown and never armed), or on the ground: an armed vehicle that has not left the ground, or has touched down |
-//! | INITIALISATION | TAKEOFF | lift-off: airborne after being on the ground, for a vehicle that flies |
-//! | INITIALISATION | the phase the mode implies | airborne in the stream's first rows (joined in flight), or a submarine, boat or rover under way: AUTO → ON MISSION, RTL → RETURN TO ORIGIN, LAND → LANDING, else MANUAL |
-//! | TAKEOFF, ON MISSION, MANUAL | LANDING | mode LAND |
-//! | TAKEOFF, ON MISSION, MANUAL | RETURN TO ORIGIN | mode RTL / SMART_RTL / AUTO_RTL |
-//! | TAKEOFF | ON MISSION | AUTO, and the takeoff item is done: `MISSION_ITEM_REACHED` of the first item, or the current item moved past it |
-//! | TAKEOFF | MANUAL | not AUTO, above 1 m, and the climb is ending: \|climb\| < 0.3 m/s for 2 rows, or the climb rate has fallen below a third of the takeoff's fastest (ArduPilot slows the climb as it nears the takeoff altitude) |
-//! | ON MISSION | RETURN TO ORIGIN | the current item is the mission's last (`MISSION_CURRENT` seq = total) after the one before it was reached |
-//! | ON MISSION | MANUAL | left AUTO for a mode that is not RTL or LAND |
-//! | MANUAL | ON MISSION | AUTO again, after takeoff |
-//! | RETURN TO ORIGIN | LANDING | the final descent starts: descending faster than 0.3 m/s for 2 s within 10 m of home (anywhere when home is unknown) |
-//! | RETURN TO ORIGIN, LANDING | MANUAL | a pilot took over: the mode is no longer AUTO, a return or a landing mode |
+//! ([`crate::landed::LandedTracker`]). The transitions, checked in order on every row,
+//! are tabled once, in `docs/design/phases.md`, with what each was measured against;
+//! `PhaseTracker::next_phase` follows that table.
 //!
 //! LANDING lasts until touch-down. A crash leaves the mission's phase standing (mode and
 //! mission do not change, and ArduCopter does not declare a crashed vehicle landed)

@@ -27,7 +27,7 @@ const TICK: Duration = Duration::from_millis(50);
 /// loading, a link catching up) never freezes the screen.
 const DRAIN_BUDGET: Duration = Duration::from_millis(30);
 
-/// Undoes everything [`enter`] did. Safe to call twice.
+/// Undoes everything `enter` did. Safe to call twice.
 pub fn restore() {
     let _ = disable_raw_mode();
     let _ = execute!(stdout(), DisableMouseCapture, LeaveAlternateScreen, Show);

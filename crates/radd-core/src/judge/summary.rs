@@ -264,7 +264,7 @@ fn suffixed(number: &str, suffix: &str) -> String {
     }
 }
 
-/// A value with its unit, as [`shown`].
+/// A value with its unit, as `shown`.
 pub fn with_unit(value: f64, unit: &str) -> String {
     let (v, suffix, decimals) = shown(value, unit);
     suffixed(&format!("{v:.decimals$}"), suffix)

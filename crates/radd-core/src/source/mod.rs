@@ -1,5 +1,5 @@
 //! Every input radd reads — recorded tlogs, live links, DataFlash logs, the paper's CSV —
-//! becomes one stream of [`Event`](crate::event::Event)s from a [`Source`].
+//! becomes one stream of [`Event`]s from a [`Source`].
 
 pub mod csv;
 pub mod dataflash;

@@ -55,7 +55,7 @@ impl RateSwing {
 
     /// The spread of the rates over the second before `end`, rad/s: the roll and pitch
     /// rates' standard deviations combined (the root of the summed variances). `None`
-    /// with fewer than [`MIN_SAMPLES`] of either.
+    /// with fewer than `MIN_SAMPLES` of either.
     pub fn before(&self, end: f64) -> Option<f64> {
         let var = |ring: &VecDeque<(f64, f64)>| {
             let (n, sum, sq) = ring

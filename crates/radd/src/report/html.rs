@@ -3,7 +3,7 @@
 //! autopilot's messages of its time, and a whole-flight overview.
 //!
 //! Every string from the log or the rules is sanitised and escaped here; the SVG plots
-//! escape their own text ([`super::svg`]).
+//! escape their own text (`super::svg`).
 
 use radd_core::judge::ensemble::Model;
 use radd_core::judge::matrix::Judged;

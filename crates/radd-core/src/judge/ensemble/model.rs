@@ -48,7 +48,7 @@ pub const FORMAT: &str = "radd-ensemble";
 pub const FORMAT_VERSION: u32 = 2;
 
 /// Length of the blocks a flight is cut into when no flight is held back to set the
-/// thresholds ([`Model::calibrate_cross_fitted`]): longer than the alert window and the
+/// thresholds (`Model::calibrate_cross_fitted`): longer than the alert window and the
 /// seconds over which a vehicle's state carries from row to row, so that a scored row's
 /// neighbours were not fitted on.
 pub const CROSS_FIT_BLOCK_S: f64 = 10.0;
@@ -72,7 +72,7 @@ pub struct TrainConfig {
     /// Each detector's threshold is this quantile of its scores on held-back rows.
     pub quantile: f64,
     /// With no flight held back, set the thresholds on rows a fit never saw all the same
-    /// ([`Model::calibrate_cross_fitted`]) instead of on the training rows.
+    /// (`Model::calibrate_cross_fitted`) instead of on the training rows.
     pub cross_fit: bool,
     pub seed: u64,
     /// Most training rows the detectors keep (seeded sample): bounds the cost of scoring a
