@@ -420,28 +420,6 @@ impl Engine {
     }
 }
 
-/// Every alert `cfg` raises on a whole file read at `rate_hz`, the last ones possibly
-/// still open at its end (`radd learn` says what the defaults alert on flights it is given
-/// as normal). `cfg.window` must count the rows the file gives.
-///
-/// # Errors
-/// As [`judge_file`].
-pub fn alerts_of_file(
-    path: &Path,
-    cfg: &EngineConfig,
-    rate_hz: f64,
-) -> Result<Vec<Alert>, EngineError> {
-    let mut window = Window::new(cfg.window);
-    let mut alerts = Vec::new();
-    for judged in judge_file(path, cfg, rate_hz, |_| {})? {
-        if let Some(Change::Cleared(a)) = window.push_judged(&judged) {
-            alerts.push(a);
-        }
-    }
-    alerts.extend(window.finish_all());
-    Ok(alerts)
-}
-
 /// Reads a whole file and judges every row (for `eval` and tests). Input problems are
 /// passed to `on_problem`.
 ///

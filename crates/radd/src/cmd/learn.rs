@@ -3,10 +3,11 @@
 
 use std::path::Path;
 
-use radd_core::judge::engine::{EngineConfig, alerts_of_file};
+use radd_core::judge::engine::{Engine, Judge};
 use radd_core::judge::profile::{self, LearnError};
-use radd_core::judge::window::{self, Alert};
-use radd_core::source::{OpenOptions, open_file};
+use radd_core::judge::rules::RuleSet;
+use radd_core::judge::window::{self, Alert, Change};
+use radd_core::stream::read_flight_at;
 use radd_core::telemetry::DEFAULT_RATE_HZ;
 use radd_core::text::sanitize;
 use radd_tui::format::fmt_t;
@@ -51,14 +52,22 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Fine)
 }
 
-/// The alerts the defaults raise on a log, judged as `radd check` judges it.
+/// The alerts the defaults raise on a log, judged as `radd check` judges it: at radd's
+/// row rate (a CSV keeps its own rows), with the default window over those rows.
 fn defaults_alerts(log: &Path) -> anyhow::Result<Vec<Alert>> {
-    let own = open_file(log, &OpenOptions::default())?.own_rows_per_second();
-    let cfg = EngineConfig {
-        window: window::default_window_at(own.unwrap_or(DEFAULT_RATE_HZ)),
-        ..EngineConfig::default()
-    };
-    Ok(alerts_of_file(log, &cfg, DEFAULT_RATE_HZ)?)
+    let flight = read_flight_at(log, DEFAULT_RATE_HZ)?;
+    let judge = Judge::with(RuleSet::builtin(), None);
+    let mut engine =
+        Engine::with_window(judge, window::default_window_at(flight.rows_per_second()));
+    engine.set_vehicle(&flight.vehicle);
+    let mut alerts = Vec::new();
+    for row in flight.rows {
+        if let (_, Some(Change::Cleared(a))) = engine.step(row) {
+            alerts.push(a);
+        }
+    }
+    alerts.extend(engine.finish());
+    Ok(alerts)
 }
 
 /// A profile adds to the defaults and cannot quiet them: what they alert on a flight

@@ -585,6 +585,7 @@ impl Model {
         let mut raw = Points::new(cfg.features.len());
         let mut skipped = 0;
         let (mut fit_names, mut cal_names, mut cal) = (Vec::new(), Vec::new(), Vec::new());
+        let mut fitted: Vec<&[Row]> = Vec::new();
         for (i, f) in flights.iter().enumerate() {
             if hold(i) {
                 cal_names.push(file_name(&f.name));
@@ -594,6 +595,7 @@ impl Model {
                 raw.data.extend_from_slice(&p.data);
                 skipped += s;
                 fit_names.push(file_name(&f.name));
+                fitted.push(f.rows.as_slice());
             }
         }
         if raw.is_empty() {
@@ -609,12 +611,6 @@ impl Model {
         }
         let mut model = Model::fit_with(registry, &raw, cfg)?;
         let cal_rows = if cal.is_empty() && cfg.cross_fit {
-            let fitted: Vec<&[Row]> = flights
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| !hold(*i))
-                .map(|(_, f)| f.rows.as_slice())
-                .collect();
             model.calibrate_cross_fitted(registry, &fitted, cfg)
         } else {
             model.calibrate(&cal, cfg.quantile)
