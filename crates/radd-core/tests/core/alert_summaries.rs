@@ -154,7 +154,7 @@ fn the_defaults_name_a_strong_wind_by_the_lean_it_takes() {
     assert_eq!(raised.severity, Severity::Warning);
     assert_eq!(
         raised.summary,
-        ["wind takes 78 % of the vehicle's lean limit"],
+        ["wind takes 57 % of the vehicle's lean limit"],
         "the Y6 in a 19 m/s wind"
     );
     assert!(
@@ -169,7 +169,7 @@ fn the_defaults_name_a_strong_wind_by_the_lean_it_takes() {
         "sitl/wind_strong_01.tlog",
         false,
         Severity::Warning,
-        &["wind takes 70 % of the vehicle's lean limit"],
+        &["wind takes 53 % of the vehicle's lean limit"],
     );
 }
 

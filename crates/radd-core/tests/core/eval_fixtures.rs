@@ -4,11 +4,10 @@
 //! fixtures/sitl): not one alert on any normal flight of any frame, the frames of
 //! fixtures/frames.toml all held out, and at the default 5 rows/s an alert within 2 s of
 //! every motor, barometer and battery fault the quantities show, 1.5 s at the median, and
-//! within 3 s of the mis-tuned quad's oscillation. With the SITL
+//! within 3 s of the mis-tuned quad's oscillation and of both strong winds. With the SITL
 //! quad's own rules and model (what `radd learn` makes of a vehicle), at the 5 rows/s it
-//! is judged at by default: an alert within 3 s of each of its faults (the moderate wind
-//! aside; the 3 s a vehicle it never learned is asked for), 1.5 s at the median, and no
-//! alert on its held-out normal flights. The strong wind takes 2.1 s
+//! is judged at by default: an alert within 2 s of each of its faults (the moderate wind
+//! aside), 1.5 s at the median, and no alert on its held-out normal flights
 //! (docs/guide/eval.md, "Faster").
 
 use crate::common;
@@ -38,10 +37,9 @@ fn evaluate(manifest: &str, cfg: &EngineConfig, rate: f64) -> Report {
 
 /// Faults a universal quantity shows, with how soon after the onset the defaults must
 /// alert: motors, attitude, the autopilot's health bits and the pack within 2 s (alerts an
-/// operator can act on); rate loops that oscillate, on a frame the bounds were not chosen
-/// on, within 3 s (a vehicle radd never learned). The winds, and a degraded motor that
-/// an octa's seven others make up for without leaving its attitude target, need what a
-/// vehicle's own profile learns.
+/// operator can act on); rate loops that oscillate and a wind past half the lean limit
+/// within 3 s (the time asked of a vehicle radd never learned). A degraded motor that an
+/// octa's seven others make up for without leaving its attitude target shows in none.
 fn seen_by_defaults(kind: FaultKind, frame: Option<&str>) -> Option<f64> {
     match kind {
         FaultKind::MotorFailure | FaultKind::MotorFailureCrash | FaultKind::BatterySag => Some(2.0),
@@ -50,10 +48,10 @@ fn seen_by_defaults(kind: FaultKind, frame: Option<&str>) -> Option<f64> {
         // The autopilot reports the barometers unhealthy, which alerts at once: within
         // the next SYS_STATUS (2 Hz in the fixtures) and the row that carries it.
         FaultKind::BaroFailure => Some(0.7),
-        FaultKind::Oscillation => Some(3.0),
-        // A wind that takes over half the vehicle's lean limit; a moderate one (4.5 m/s)
+        // Rate loops that oscillate, and a wind that takes over half the vehicle's lean
+        // limit, which its push passes 1.5-2 s after it rises; a moderate wind (4.5 m/s)
         // the vehicle rides out is weather, not a fault.
-        FaultKind::WindStrong => Some(3.5),
+        FaultKind::Oscillation | FaultKind::WindStrong => Some(3.0),
         _ => None,
     }
 }
