@@ -47,6 +47,24 @@ impl From<&crate::judge::rules::Violation> for Violation {
     }
 }
 
+#[cfg(test)]
+impl Violation {
+    /// A broken rule `r.SUBJECT` for the judge's unit tests.
+    pub(crate) fn of(subject: &str, value: f64, bound: f64, severity: Severity) -> Violation {
+        Violation {
+            rule: format!("r.{subject}"),
+            subject: subject.into(),
+            value,
+            bound,
+            distance: (value - bound).abs(),
+            severity,
+            text: String::new(),
+            at_once: false,
+            learnt: false,
+        }
+    }
+}
+
 /// One detector's vote on a row (the schema's record of [`crate::judge::ensemble::Vote`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Vote {

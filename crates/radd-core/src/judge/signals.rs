@@ -741,20 +741,6 @@ mod tests {
     use super::*;
     use crate::judge::matrix::{Cell, Decision, Pace};
 
-    fn violation(subject: &str, value: f64, bound: f64, severity: Severity) -> Violation {
-        Violation {
-            rule: format!("r.{subject}"),
-            subject: subject.into(),
-            value,
-            bound,
-            distance: (value - bound).abs(),
-            severity,
-            text: String::new(),
-            at_once: false,
-            learnt: false,
-        }
-    }
-
     fn judged(t: f64, phase: Phase, violations: Vec<Violation>) -> Judged {
         let mut row = Row::empty(t);
         row.phase = phase;
@@ -810,8 +796,8 @@ mod tests {
     #[test]
     fn a_broken_rule_picks_its_group_with_its_bound_in_the_plots_unit() {
         let v = [
-            violation("vibration_z", 70.0, 60.0, Severity::Warning),
-            violation("roll", 0.9, 0.5, Severity::Critical),
+            Violation::of("vibration_z", 70.0, 60.0, Severity::Warning),
+            Violation::of("roll", 0.9, 0.5, Severity::Critical),
         ];
         let p = picks(&v, &[]);
         assert_eq!(p[0].id, PlotId::Group(Group::Attitude), "critical first");
@@ -830,13 +816,18 @@ mod tests {
 
     #[test]
     fn a_field_outside_its_group_gets_its_own_plot_after_the_group() {
-        let v = [violation("baro_healthy", 0.0, 1.0, Severity::Critical)];
+        let v = [Violation::of("baro_healthy", 0.0, 1.0, Severity::Critical)];
         let p = picks(&v, &[]);
         assert_eq!(p[0].id, PlotId::Group(Group::Altitude));
         assert!(p[0].bounds.is_empty());
         assert_eq!(p[1].id, PlotId::Field(Field::BaroHealthy));
         assert_eq!(p[1].bounds[0].value, 1.0);
-        let gps = [violation("satellites_visible", 4.0, 6.0, Severity::Warning)];
+        let gps = [Violation::of(
+            "satellites_visible",
+            4.0,
+            6.0,
+            Severity::Warning,
+        )];
         assert_eq!(
             picks(&gps, &[])[0].id,
             PlotId::Field(Field::SatellitesVisible)
@@ -846,8 +837,8 @@ mod tests {
     #[test]
     fn the_strongest_rule_of_a_field_gives_the_bound() {
         let v = [
-            violation("servo1", 1800.0, 1750.0, Severity::Warning),
-            violation("servo1", 1800.0, 1700.0, Severity::Critical),
+            Violation::of("servo1", 1800.0, 1750.0, Severity::Warning),
+            Violation::of("servo1", 1800.0, 1700.0, Severity::Critical),
         ];
         let p = picks(&v, &[]);
         assert_eq!(p[0].id, PlotId::Group(Group::Motors));
@@ -857,7 +848,7 @@ mod tests {
 
     #[test]
     fn vote_features_pick_their_groups_after_the_rules() {
-        let v = [violation("vibration_z", 70.0, 60.0, Severity::Warning)];
+        let v = [Violation::of("vibration_z", 70.0, 60.0, Severity::Warning)];
         let p = picks(&v, &[Feature::MotorSpread, Feature::AltDisagreement]);
         let ids: Vec<(PlotId, Why)> = p.iter().take(3).map(|p| (p.id, p.why)).collect();
         assert_eq!(
@@ -880,7 +871,7 @@ mod tests {
                     Phase::Landing
                 };
                 let v = if i == 140 {
-                    vec![violation("servo1", 1640.0, 1600.0, Severity::Warning)]
+                    vec![Violation::of("servo1", 1640.0, 1600.0, Severity::Warning)]
                 } else {
                     Vec::new()
                 };
@@ -953,12 +944,12 @@ mod tests {
             judged(
                 0.0,
                 Phase::OnMission,
-                vec![violation("roll", 0.6, 0.5, Severity::Warning)],
+                vec![Violation::of("roll", 0.6, 0.5, Severity::Warning)],
             ),
             judged(
                 1.0,
                 Phase::OnMission,
-                vec![violation("servo1", 2000.0, 1900.0, Severity::Critical)],
+                vec![Violation::of("servo1", 2000.0, 1900.0, Severity::Critical)],
             ),
             judged(2.0, Phase::OnMission, vec![]),
         ];

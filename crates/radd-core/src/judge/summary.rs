@@ -497,20 +497,6 @@ mod tests {
         }
     }
 
-    fn violation(subject: &str, value: f64, bound: f64, severity: Severity) -> Violation {
-        Violation {
-            rule: format!("r.{subject}"),
-            subject: subject.into(),
-            value,
-            bound,
-            distance: (value - bound).abs(),
-            severity,
-            text: String::new(),
-            at_once: false,
-            learnt: false,
-        }
-    }
-
     #[test]
     fn many_rules_on_one_motor_are_one_reason_naming_the_motor() {
         let mut row = Row::empty(10.0);
@@ -522,9 +508,9 @@ mod tests {
         let j = judged(
             row,
             vec![
-                violation("motor_max", 100.0, 94.0, Severity::Critical),
-                violation("motor_spread", 48.0, 45.0, Severity::Warning),
-                violation("servo1", 2000.0, 1700.0, Severity::Warning),
+                Violation::of("motor_max", 100.0, 94.0, Severity::Critical),
+                Violation::of("motor_spread", 48.0, 45.0, Severity::Warning),
+                Violation::of("servo1", 2000.0, 1700.0, Severity::Warning),
             ],
         );
         let mut s = Summary::default();
@@ -542,9 +528,9 @@ mod tests {
         let j = judged(
             row,
             vec![
-                violation("vibration_z", 90.0, 60.0, Severity::Warning),
-                violation("alt_error", 4.1, 2.0, Severity::Warning),
-                violation("roll_error", 0.9, 0.35, Severity::Critical),
+                Violation::of("vibration_z", 90.0, 60.0, Severity::Warning),
+                Violation::of("alt_error", 4.1, 2.0, Severity::Warning),
+                Violation::of("roll_error", 0.9, 0.35, Severity::Critical),
             ],
         );
         let mut s = Summary::default();
