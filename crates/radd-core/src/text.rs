@@ -64,6 +64,11 @@ pub fn control_chars(s: &str) -> impl Iterator<Item = (usize, char)> + '_ {
     s.char_indices().filter(|(_, c)| c.is_control())
 }
 
+/// `n` and the noun that goes with it: "1 row", "2 rows", "0 flights".
+pub fn count(n: u64, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 /// An error and its causes on one line, `outer: cause: cause`, as a report quotes it.
 pub fn error_chain(err: &dyn std::error::Error) -> String {
     let mut out = err.to_string();

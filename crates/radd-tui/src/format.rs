@@ -92,8 +92,3 @@ pub fn short(v: f64) -> String {
         format!("{v:.3}")
     }
 }
-
-/// `n` and the noun that goes with it: "1 row", "2 rows", "0 problems".
-pub fn count(n: u64, one: &str, many: &str) -> String {
-    format!("{n} {}", if n == 1 { one } else { many })
-}

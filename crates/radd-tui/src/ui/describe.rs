@@ -269,8 +269,8 @@ pub(super) fn problem_lines(app: &App, theme: &Theme, width: u16) -> Vec<Line<'s
     let mut out = vec![Line::styled(
         format!(
             "{} · {}{}",
-            crate::format::count(count, "problem", "problems"),
-            crate::format::count(app.gaps(), "gap", "gaps"),
+            radd_core::text::count(count, "problem", "problems"),
+            radd_core::text::count(app.gaps(), "gap", "gaps"),
             if (log.len() as u64) < count + app.gaps() {
                 format!(" · the last {} shown", log.len())
             } else {

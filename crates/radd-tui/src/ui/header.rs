@@ -5,12 +5,12 @@ use ratatui::layout::Rect;
 use ratatui::style::Modifier;
 
 use radd_core::telemetry::Field;
-use radd_core::text::sanitize;
+use radd_core::text::{count, sanitize};
 use radd_core::vehicle::VehicleKind;
 
 use super::paint::put;
 use crate::app::{App, LinkState, Mode};
-use crate::format::{count, fmt_t};
+use crate::format::fmt_t;
 use crate::theme::Theme;
 
 pub(super) fn draw_header(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme) {

@@ -13,9 +13,9 @@ pub(super) fn draw_slider(buf: &mut Buffer, area: Rect, app: &App, theme: &Theme
     let n = app.alerts().len();
     let left = format!(" window {} rows  threshold ", w.length);
     let right_text = format!(
-        " {:.2}  → {n} alert{}  [ ] threshold  < > window",
+        " {:.2}  → {}  [ ] threshold  < > window",
         w.threshold,
-        if n == 1 { "" } else { "s" }
+        radd_core::text::count(n as u64, "alert", "alerts")
     );
     let base = theme.base();
     let mut x = put(

@@ -19,8 +19,9 @@ use radd_core::judge::engine::Judge;
 use radd_core::judge::window::{Alert, AlertState, SeverityFilter};
 use radd_core::source::{FileKind, sniff};
 use radd_core::telemetry::Phase;
+use radd_core::text::count;
 use radd_core::text::sanitize;
-use radd_tui::format::{count, fmt_t};
+use radd_tui::format::fmt_t;
 
 use super::outcome::{EXIT_ALERT, EXIT_ERROR, Outcome};
 use super::stream::{DEFAULT_GIVE_UP, Judgement, Say, judge_stream, open_judged_with};

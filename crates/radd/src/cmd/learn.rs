@@ -9,7 +9,7 @@ use radd_core::judge::rules::RuleSet;
 use radd_core::judge::window::{self, Alert, Change};
 use radd_core::stream::read_flight_at;
 use radd_core::telemetry::DEFAULT_RATE_HZ;
-use radd_core::text::sanitize;
+use radd_core::text::{count, sanitize};
 use radd_tui::format::fmt_t;
 
 use super::outcome::Outcome;
@@ -33,9 +33,10 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
     let rows: usize = flights.iter().map(|f| f.rows.len()).sum();
     let n = flights.len();
     eprintln!(
-        "radd: learnt {} rules and the ensemble from {rows} rows of {n} flight{} of {}; wrote {name}",
-        learnt.rules.len(),
-        if n == 1 { "" } else { "s" },
+        "radd: learnt {} and the ensemble from {} of {} of {}; wrote {name}",
+        count(learnt.rules.len() as u64, "rule", "rules"),
+        count(rows as u64, "row", "rows"),
+        count(n as u64, "flight", "flights"),
         sanitize(&learnt.vehicle.describe()),
     );
     for log in &args.logs {
@@ -78,12 +79,12 @@ fn say_defaults_alert(log: &Path, alerts: &[Alert]) {
     const SHOWN: usize = 3;
     let n = alerts.len();
     eprintln!(
-        "radd: {}: the defaults raise {n} alert{} on this flight, learnt from as normal; a \
+        "radd: {}: the defaults raise {} on this flight, learnt from as normal; a \
          profile adds to the defaults and does not quiet them (leave the flight out, or, if \
          this is normal for the vehicle, change the rule in a copy of the defaults and judge \
          with --rules):",
         log.display(),
-        if n == 1 { "" } else { "s" },
+        count(n as u64, "alert", "alerts"),
     );
     for a in alerts.iter().take(SHOWN) {
         eprintln!("radd:   at {}: {}", fmt_t(a.start), sanitize(&a.headline()));

@@ -3,6 +3,7 @@
 use radd_core::judge::profile::LEARN_RATE_HZ;
 use radd_core::judge::rules::mine::{self, MineConfig, MineConfigError};
 use radd_core::telemetry::Field;
+use radd_core::text::count;
 
 use super::outcome::Outcome;
 use super::stream::read_flights;
@@ -50,9 +51,9 @@ pub fn run(args: &MineArgs) -> anyhow::Result<Outcome> {
     std::fs::write(&args.output, text)
         .map_err(|e| anyhow::anyhow!("{}: {e}", args.output.display()))?;
     eprintln!(
-        "radd: {} rules from {} flights written to {}",
-        mined.rules.len(),
-        flights.len(),
+        "radd: {} from {} written to {}",
+        count(mined.rules.len() as u64, "rule", "rules"),
+        count(flights.len() as u64, "flight", "flights"),
         args.output.display()
     );
     Ok(Outcome::Fine)

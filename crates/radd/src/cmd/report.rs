@@ -54,7 +54,7 @@ pub fn run(args: &ReportArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     say.line(&format!(
         "wrote {} ({})",
         args.output.display(),
-        radd_tui::format::count(alerts.len() as u64, "alert", "alerts")
+        radd_core::text::count(alerts.len() as u64, "alert", "alerts")
     ));
     Ok(judged(rows.len() as u64, !alerts.is_empty()))
 }

@@ -13,9 +13,9 @@ use radd_core::source::live::LinkOptions;
 use radd_core::source::{OpenOptions, live};
 use radd_core::stream::{Flight, Note, ReadError, RowStream, read_flight_at};
 use radd_core::telemetry::{AssemblerConfig, DEFAULT_RATE_HZ};
+use radd_core::text::count;
 use radd_core::text::sanitize;
 use radd_core::vehicle::{Vehicle, VehicleKind};
-use radd_tui::format::count;
 
 use crate::cli::{JudgeArgs, SourceArgs};
 

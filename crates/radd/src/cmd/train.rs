@@ -6,7 +6,7 @@ use radd_core::judge::ensemble::kmeans::KMeansDetector;
 use radd_core::judge::ensemble::model::MODELS;
 use radd_core::judge::ensemble::{Model, TrainConfig, VoteConfig};
 use radd_core::judge::profile::LEARN_RATE_HZ;
-use radd_core::text::sanitize;
+use radd_core::text::{count, sanitize};
 
 use super::outcome::Outcome;
 use super::stream::read_flights;
@@ -41,11 +41,15 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
     model.save(&args.output)?;
     let p = &model.provenance;
     eprintln!(
-        "radd: trained on {} rows of {} flights, thresholds from {} rows of {} held-back flights; wrote {}",
-        p.rows,
-        p.flights.len(),
-        p.calibration_rows,
-        p.calibration_flights.len(),
+        "radd: trained on {} of {}, thresholds from {} of {}; wrote {}",
+        count(p.rows as u64, "row", "rows"),
+        count(p.flights.len() as u64, "flight", "flights"),
+        count(p.calibration_rows as u64, "row", "rows"),
+        count(
+            p.calibration_flights.len() as u64,
+            "held-back flight",
+            "held-back flights"
+        ),
         args.output.display()
     );
     let ignored = model.ignored_features();

@@ -171,9 +171,8 @@ pub fn render(r: &Report<'_>) -> String {
         ));
         h.push_str(&format!("<p>{}</p>\n", escape(&a.headline())));
         h.push_str(&format!(
-            "<p>{} {}, raised at {}, phases {}; reasons: {}</p>\n",
-            a.rows,
-            if a.rows == 1 { "row" } else { "rows" },
+            "<p>{}, raised at {}, phases {}; reasons: {}</p>\n",
+            radd_core::text::count(a.rows as u64, "row", "rows"),
             fmt_t(a.start),
             escape(
                 &a.phases

@@ -33,7 +33,7 @@ fn train_then_score_with_the_model_file() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(
-        err.contains("of 2 flights") && err.contains("1 held-back flights"),
+        err.contains("of 2 flights") && err.contains("of 1 held-back flight;"),
         "{err}"
     );
     let text = std::fs::read_to_string(&model).unwrap();

@@ -591,13 +591,13 @@ pub fn to_toml(m: &Mined) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# Range rules mined by `radd mine` from {} flights ({} rows). Do not edit by hand:",
-        m.source.flights.len(),
-        m.source.rows
+        "# Range rules mined by `radd mine` from {} ({}). Do not edit by hand:",
+        crate::text::count(m.source.flights.len() as u64, "flight", "flights"),
+        crate::text::count(m.source.rows, "row", "rows")
     );
     let _ = writeln!(
         s,
-        "# re-mine with the command below (a test checks this file is what it produces)."
+        "# re-mine with the command below, which gives this file again from the same logs."
     );
     let _ = writeln!(s, "#");
     let _ = writeln!(s, "#   {}", m.source.command);
