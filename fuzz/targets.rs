@@ -9,6 +9,7 @@ use std::path::Path;
 use radd_core::dialect::{self as apm, MavMessage};
 use radd_core::event::{Event, Sample, TimedMessage};
 use radd_core::judge::ensemble::Model;
+use radd_core::judge::profile::Profile;
 use radd_core::judge::rules::RuleSet;
 use radd_core::judge::window::{Window, default_window};
 use radd_core::source::Source;
@@ -64,6 +65,27 @@ pub fn model(data: &[u8]) {
     if let Ok(model) = Model::from_json(text, Path::new("fuzz.json")) {
         let _ = model.scorer().score(&Row::empty(0.0));
     }
+}
+
+/// Any text as a vehicle profile. One that loads is written out and read back, set
+/// against another vehicle (its identity strings go into a line a person reads), and
+/// judges a row with its rules and model.
+pub fn profile(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let path = Path::new("fuzz.json");
+    let Ok(profile) = Profile::from_json(text, path) else {
+        return;
+    };
+    if let Ok(written) = profile.to_json() {
+        let _ = Profile::from_json(&written, path);
+    }
+    let _ = profile.mismatch(&radd_core::vehicle::Vehicle::default());
+    let _ = profile.set_aside_line(&radd_core::vehicle::Vehicle::default());
+    let row = Row::empty(0.0);
+    let _ = profile.rules.check(&row);
+    let _ = profile.model.scorer().score(&row);
 }
 
 /// Any text as an eval manifest. It is placed in radd's fixtures directory so that the

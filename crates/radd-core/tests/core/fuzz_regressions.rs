@@ -12,7 +12,7 @@ const LIMIT: Duration = Duration::from_secs(30);
 
 type Target = fn(&[u8]);
 
-const TARGETS: [(&str, Target); 7] = [
+const TARGETS: [(&str, Target); 8] = [
     ("tlog", targets::tlog),
     ("dataflash", targets::dataflash),
     ("csv", targets::csv),
@@ -20,6 +20,7 @@ const TARGETS: [(&str, Target); 7] = [
     ("model", targets::model),
     ("manifest", targets::manifest),
     ("clocks", targets::clocks),
+    ("profile", targets::profile),
 ];
 
 #[test]
@@ -53,4 +54,28 @@ fn saved_fuzz_inputs_no_longer_fail() {
         "no saved inputs found under {}",
         root.display()
     );
+}
+
+/// The whole seeds of the model and profile targets load, so the fuzzer starts from
+/// inputs that reach the scorer, not only from ones the format check turns away: a seed
+/// written before a file format changed stops doing that without failing anything else.
+#[test]
+fn the_fuzz_seeds_meant_to_load_still_load() {
+    use radd_core::judge::ensemble::Model;
+    use radd_core::judge::profile::Profile;
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus");
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap();
+    let model = corpus.join("model/small_normal_01.json");
+    if let Err(e) = Model::from_json(&read(&model), &model) {
+        panic!("{e}");
+    }
+    let mut profiles = 0;
+    for entry in std::fs::read_dir(corpus.join("profile")).unwrap() {
+        let path = entry.unwrap().path();
+        if let Err(e) = Profile::from_json(&read(&path), &path) {
+            panic!("{e}");
+        }
+        profiles += 1;
+    }
+    assert!(profiles >= 2, "{profiles} profile seeds");
 }
