@@ -430,7 +430,7 @@ fn log_csv_record(r: &LogReport) -> Vec<String> {
         .and_then(|f| f.alerts.iter().map(|(a, _)| a.severity).max())
         .map_or("", |s| s.name());
     vec![
-        r.file.clone(),
+        sanitize(&r.file),
         facts.map(|f| f.vehicle.clone()).unwrap_or_default(),
         facts
             .map(|f| csv::format_num(f.duration))

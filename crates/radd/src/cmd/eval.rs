@@ -4,6 +4,7 @@ use std::io::{self, Write};
 
 use radd_core::eval;
 use radd_core::judge::engine::judge_file;
+use radd_core::source::input::display_name;
 use radd_core::source::{OpenOptions, open_file};
 
 use super::outcome::Outcome;
@@ -27,8 +28,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<Outcome> {
             None => own = Some(this),
             Some(first) if first != this => anyhow::bail!(
                 "{}: {}: the manifest mixes CSV files (rows of their own) with logs radd makes rows of; evaluate them in separate manifests",
-                args.manifest.display(),
-                entry.file.display()
+                display_name(&args.manifest),
+                display_name(&entry.file)
             ),
             Some(_) => {}
         }

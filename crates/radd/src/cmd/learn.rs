@@ -7,6 +7,7 @@ use radd_core::judge::engine::{Engine, Judge};
 use radd_core::judge::profile::{self, LearnError};
 use radd_core::judge::rules::RuleSet;
 use radd_core::judge::window::{self, Alert, Change};
+use radd_core::source::input::display_name;
 use radd_core::stream::read_flight_at;
 use radd_core::telemetry::DEFAULT_RATE_HZ;
 use radd_core::text::{count, sanitize};
@@ -45,7 +46,7 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
             Ok(_) => {}
             Err(e) => eprintln!(
                 "radd: {}: cannot judge it with the defaults: {}",
-                log.display(),
+                display_name(log),
                 sanitize(&format!("{e:#}"))
             ),
         }
@@ -83,7 +84,7 @@ fn say_defaults_alert(log: &Path, alerts: &[Alert]) {
          profile adds to the defaults and does not quiet them (leave the flight out, or, if \
          this is normal for the vehicle, change the rule in a copy of the defaults and judge \
          with --rules):",
-        log.display(),
+        display_name(log),
         count(n as u64, "alert", "alerts"),
     );
     for a in alerts.iter().take(SHOWN) {

@@ -10,11 +10,10 @@ use radd_core::judge::engine::{Engine, Judge};
 use radd_core::judge::matrix::Judged;
 use radd_core::judge::window::Change;
 use radd_core::source::live::LinkOptions;
-use radd_core::source::{OpenOptions, live};
+use radd_core::source::{OpenOptions, input, live};
 use radd_core::stream::{Flight, Note, ReadError, RowStream, read_flight_at};
 use radd_core::telemetry::{AssemblerConfig, DEFAULT_RATE_HZ};
-use radd_core::text::count;
-use radd_core::text::sanitize;
+use radd_core::text::{count, sanitize};
 use radd_core::vehicle::{Vehicle, VehicleKind};
 
 use crate::cli::{JudgeArgs, SourceArgs};
@@ -219,7 +218,7 @@ pub fn read_flights<P: AsRef<Path>>(
                     say.problem(p);
                 }
                 say.repeats();
-                anyhow::bail!("{}: no rows", log.display());
+                anyhow::bail!("{}: no rows", input::display_name(log));
             }
             Err(e) => {
                 say.repeats();
