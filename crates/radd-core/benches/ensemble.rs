@@ -1,4 +1,5 @@
-//! Scoring one row through all five detectors, and training, on fixture data.
+//! Scoring one row through all five detectors, training, and learning a profile, on
+//! fixture data.
 //! `cargo bench --bench ensemble`.
 // A measurement harness: a missing fixture or a failed setup should stop it loudly.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -9,7 +10,8 @@ use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use radd_core::judge::ensemble::detector::Points;
 use radd_core::judge::ensemble::model::feature_rows;
 use radd_core::judge::ensemble::{Model, TrainConfig};
-use radd_core::stream::read_flight;
+use radd_core::judge::profile;
+use radd_core::stream::{Flight, read_flight};
 use radd_core::telemetry::{Phase, Row};
 
 fn flights() -> Vec<Vec<Row>> {
@@ -80,19 +82,33 @@ fn bench(c: &mut Criterion) {
         b.iter(|| Model::fit(black_box(&raw), &cfg).unwrap());
     });
     g.bench_function("train_builtin_21_flights", |b| {
-        let f: Vec<radd_core::stream::Flight> = flights
-            .iter()
-            .enumerate()
-            .map(|(i, r)| radd_core::stream::Flight {
-                name: format!("normal_{:02}", i + 1),
-                rows: r.clone(),
-                problems: Vec::new(),
-                vehicle: radd_core::vehicle::Vehicle::default(),
-            })
-            .collect();
+        let f = as_flights(&flights);
         b.iter(|| Model::train(black_box(&f), &TrainConfig::default(), "").unwrap());
     });
     g.finish();
+    // `radd learn`: mining and training, and, under three flights, the cross-fitted
+    // thresholds (a model fitted once per fold), which is what makes few flights cost.
+    let mut g = c.benchmark_group("learn");
+    g.sample_size(10);
+    for n in [1, 2, 3, 6] {
+        let f = as_flights(&flights[..n]);
+        g.bench_function(format!("profile_from_{n}_flights"), |b| {
+            b.iter(|| profile::learn(black_box(&f), "bench.json", "", String::new()).unwrap());
+        });
+    }
+    g.finish();
+}
+
+fn as_flights(rows: &[Vec<Row>]) -> Vec<Flight> {
+    rows.iter()
+        .enumerate()
+        .map(|(i, r)| Flight {
+            name: format!("normal_{:02}", i + 1),
+            rows: r.clone(),
+            problems: Vec::new(),
+            vehicle: radd_core::vehicle::Vehicle::default(),
+        })
+        .collect()
 }
 
 criterion_group!(benches, bench);
