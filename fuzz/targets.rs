@@ -81,8 +81,18 @@ pub fn profile(data: &[u8]) {
     if let Ok(written) = profile.to_json() {
         let _ = Profile::from_json(&written, path);
     }
-    let _ = profile.mismatch(&radd_core::vehicle::Vehicle::default());
-    let _ = profile.set_aside_line(&radd_core::vehicle::Vehicle::default());
+    // A vehicle that knows every fact a profile is compared on.
+    let other = radd_core::vehicle::Vehicle {
+        kind: radd_core::vehicle::VehicleKind::Multirotor,
+        frame: Some("QUAD/X".into()),
+        motors: Some(4),
+        cells: Some(4),
+        firmware: Some("ArduCopter V4.5.7".into()),
+        ..radd_core::vehicle::Vehicle::default()
+    };
+    let _ = profile.mismatch(&other);
+    let line = profile.set_aside_line(&other);
+    assert!(!line.chars().any(char::is_control), "{line:?}");
     let row = Row::empty(0.0);
     let _ = profile.rules.check(&row);
     let _ = profile.model.scorer().score(&row);

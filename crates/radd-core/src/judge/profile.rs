@@ -293,9 +293,14 @@ impl Profile {
         let rules = RuleSet::from_toml_str(&format!("{name} (rules)"), &file.rules)
             .map_err(|err| ProfileError::Rules { path: p(), err })?;
         let model = Model::from_json(&file.model.to_string(), path).map_err(ProfileError::Model)?;
+        // A profile file is input like any log, and may come from anywhere: its identity
+        // strings are kept to what a log's are, free of control characters.
+        let mut vehicle = file.vehicle;
+        vehicle.frame = vehicle.frame.as_deref().map(sanitize);
+        vehicle.firmware = vehicle.firmware.as_deref().map(sanitize);
         Ok(Profile {
             name,
-            vehicle: file.vehicle,
+            vehicle,
             provenance: file.provenance,
             rules_text: file.rules,
             rules,

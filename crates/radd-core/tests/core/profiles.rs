@@ -113,6 +113,21 @@ fn one_flight_is_enough_and_a_hexa_sets_a_quad_profile_aside() {
 }
 
 #[test]
+fn a_profiles_identity_strings_lose_their_control_characters_on_loading() {
+    let mut p = learnt(&["fixtures/sitl/normal_07.tlog"], "quad1.json");
+    p.vehicle.frame = Some("QUAD\u{1b}[2J/X".into());
+    p.vehicle.firmware = Some("ArduCopter V4.5.0\u{7}".into());
+    let text = p.to_json().unwrap();
+    assert!(text.contains("\\u001b"), "the file carries the escape");
+    let back = Profile::from_json(&text, Path::new("quad1.json")).unwrap();
+    assert_eq!(back.vehicle.frame.as_deref(), Some("QUAD[2J/X"));
+    assert_eq!(back.vehicle.firmware.as_deref(), Some("ArduCopter V4.5.0"));
+    let hexa = flight("fixtures/sitl-frames/f_hexa_normal_01.tlog");
+    let line = back.set_aside_line(&hexa.vehicle);
+    assert!(!line.chars().any(char::is_control), "{line:?}");
+}
+
+#[test]
 fn no_model_means_no_votes() {
     let f = flight("fixtures/sitl/normal_05.tlog");
     let mut judge = Judge::with(RuleSet::builtin(), None);
