@@ -3,9 +3,8 @@
 
 use std::path::Path;
 
-use radd_core::judge::engine::{Engine, Judge};
+use radd_core::judge::engine::{Engine, EngineConfig};
 use radd_core::judge::profile::{self, LearnError};
-use radd_core::judge::rules::RuleSet;
 use radd_core::judge::window::{self, Alert, Change};
 use radd_core::source::input::display_name;
 use radd_core::stream::read_flight_at;
@@ -21,7 +20,7 @@ use crate::cli::LearnArgs;
 /// A log that cannot be read or has no rows, flights of different vehicles, training that
 /// fails, or the profile cannot be written.
 pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
-    let flights = read_flights(&args.logs, args.rate, args.verbose)?;
+    let flights = read_flights(&args.logs, args.rate, args.problems.verbose)?;
     let command: Vec<String> = std::env::args().map(|a| sanitize(&a)).collect();
     let name = args.output.display().to_string();
     let created = radd_core::files::rfc3339_utc(std::time::SystemTime::now());
@@ -58,9 +57,10 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<Outcome> {
 /// row rate (a CSV keeps its own rows), with the default window over those rows.
 fn defaults_alerts(log: &Path) -> anyhow::Result<Vec<Alert>> {
     let flight = read_flight_at(log, DEFAULT_RATE_HZ)?;
-    let judge = Judge::with(RuleSet::builtin(), None);
-    let mut engine =
-        Engine::with_window(judge, window::default_window_at(flight.rows_per_second()));
+    let mut engine = Engine::new(&EngineConfig {
+        window: window::default_window_at(flight.rows_per_second()),
+        ..EngineConfig::default()
+    })?;
     engine.set_vehicle(&flight.vehicle);
     let mut alerts = Vec::new();
     for row in flight.rows {
