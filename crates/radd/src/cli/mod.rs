@@ -84,10 +84,8 @@ pub struct LearnArgs {
     /// Where to write the profile (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Say every problem in the input with its place (byte, line), not the first of each
-    /// kind and a count of the rest.
-    #[arg(long, short = 'v')]
-    pub verbose: bool,
+    #[command(flatten)]
+    pub problems: Verbosity,
     /// Rows per second to learn at. The profile judges rows of this length; learnt from six
     /// flights or more (two held back to set its thresholds) it is judged at 5 rows/s by
     /// default, else at this rate.
@@ -112,10 +110,8 @@ pub struct MineArgs {
     /// Where to write the rules (TOML).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Say every problem in the input with its place (byte, line), not the first of each
-    /// kind and a count of the rest.
-    #[arg(long, short = 'v')]
-    pub verbose: bool,
+    #[command(flatten)]
+    pub problems: Verbosity,
     /// Smallest share of all rows a {phase, field bin} itemset needs to be frequent.
     #[arg(long, default_value_t = MineConfig::default().min_support)]
     pub min_support: f64,
@@ -216,10 +212,8 @@ pub struct SourceArgs {
     /// Do not ask a live vehicle for message streams.
     #[arg(long)]
     pub no_request: bool,
-    /// Say every problem in the input with its place (byte, line), not the first of each
-    /// kind and a count of the rest.
-    #[arg(long, short = 'v')]
-    pub verbose: bool,
+    #[command(flatten)]
+    pub problems: Verbosity,
     /// End a live link after it has been down this many seconds (`forever`: never).
     /// Default: `forever` for `tail` and `watch`, 10 for the others.
     #[arg(long, value_name = "SECONDS", value_parser = parse::reconnect_for)]
@@ -243,6 +237,15 @@ pub struct RowsArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = RowsFormat::Csv)]
     pub format: RowsFormat,
+}
+
+/// How many of the input's problems radd says.
+#[derive(clap::Args, Clone, Copy)]
+pub struct Verbosity {
+    /// Say every problem in the input with its place (byte, line), not the first of each
+    /// kind and a count of the rest.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
 }
 
 /// What radd judges with, and the alert window.
@@ -390,10 +393,8 @@ pub struct TrainArgs {
     /// Where to write the model (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Say every problem in the input with its place (byte, line), not the first of each
-    /// kind and a count of the rest.
-    #[arg(long, short = 'v')]
-    pub verbose: bool,
+    #[command(flatten)]
+    pub problems: Verbosity,
     /// `paper`, `extended`, or a comma-separated list of feature names.
     #[arg(long, default_value = "extended")]
     pub features: String,

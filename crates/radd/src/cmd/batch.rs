@@ -19,8 +19,7 @@ use radd_core::judge::engine::Judge;
 use radd_core::judge::window::{Alert, AlertState, SeverityFilter};
 use radd_core::source::{FileKind, sniff};
 use radd_core::telemetry::Phase;
-use radd_core::text::count;
-use radd_core::text::sanitize;
+use radd_core::text::{count, sanitize};
 use radd_tui::format::fmt_t;
 
 use super::outcome::{EXIT_ALERT, EXIT_ERROR, Outcome};
@@ -214,7 +213,7 @@ fn judge_log(path: &Path, args: &CheckArgs, judge: Judge, stop: &StopToken) -> L
             Ok(s) => s,
             Err(e) => return failed(format!("{e:#}"), Vec::new()),
         };
-    let mut say = Say::keep(args.src.verbose);
+    let mut say = Say::keep(args.src.problems.verbose);
     let records = Vec::new();
     let sink = Sink::new(records, Format::Jsonl, args.alerts_only, false);
     let mut sink = match sink {

@@ -22,7 +22,7 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let mut sink = Sink::new(out, args.format, args.alerts_only, is_live(&args.src))?;
     let mut raised = false;
     let mut filter = SeverityFilter::new(args.min_severity);
-    let mut say = Say::stderr(args.src.verbose);
+    let mut say = Say::stderr(args.src.problems.verbose);
     judge_stream(&mut stream, &mut engine, stop, &mut say, |j| {
         let change = match j {
             Judgement::Row(judged, change) => {

@@ -44,7 +44,7 @@ pub fn run(args: &MineArgs) -> anyhow::Result<Outcome> {
     config
         .validate()
         .map_err(|e| anyhow::anyhow!(flag_message(e)))?;
-    let flights = read_flights(&args.logs, LEARN_RATE_HZ, args.verbose)?;
+    let flights = read_flights(&args.logs, LEARN_RATE_HZ, args.problems.verbose)?;
     let command = mine::command_line(&args.logs, &args.output.display().to_string(), &config);
     let mined = mine::mine(&flights, &config, &command);
     let text = mine::to_toml(&mined);

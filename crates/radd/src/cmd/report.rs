@@ -18,7 +18,7 @@ pub fn run(args: &ReportArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
         open_judged(&args.src, &args.judge, stop, Some(DEFAULT_GIVE_UP))?;
     let mut rows = Vec::new();
     let mut alerts = Vec::new();
-    let mut say = Say::stderr(args.src.verbose);
+    let mut say = Say::stderr(args.src.problems.verbose);
     judge_stream(&mut stream, &mut engine, stop, &mut say, |j| {
         let change = match j {
             Judgement::Row(judged, change) => {

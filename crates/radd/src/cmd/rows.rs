@@ -41,7 +41,7 @@ pub fn run(args: &RowsArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     };
     // The CSV header goes out with the first row: a source with no rows prints nothing.
     let mut header = args.format == RowsFormat::Csv;
-    let mut say = Say::stderr(args.src.verbose);
+    let mut say = Say::stderr(args.src.problems.verbose);
     for_each_row(
         &mut stream,
         stop,

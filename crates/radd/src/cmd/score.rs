@@ -32,7 +32,7 @@ pub fn run(args: &ScoreArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
     let live = is_live(&args.src);
     let mut out = json::JsonlOut::new(BufWriter::new(io::stdout().lock()));
     let mut alerts = 0u64;
-    let mut say = Say::stderr(args.src.verbose);
+    let mut say = Say::stderr(args.src.problems.verbose);
     for_each_row(
         &mut stream,
         stop,

@@ -35,7 +35,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
     }
     cfg.set_params::<KMeansDetector>(|p| p.k = args.k)?;
     cfg.set_params::<DbscanDetector>(|p| p.eps = args.eps)?;
-    let flights = read_flights(&args.logs, LEARN_RATE_HZ, args.verbose)?;
+    let flights = read_flights(&args.logs, LEARN_RATE_HZ, args.problems.verbose)?;
     let command: Vec<String> = std::env::args().map(|a| sanitize(&a)).collect();
     let model = Model::train(&flights, &cfg, &command.join(" "))?;
     model.save(&args.output)?;

@@ -60,7 +60,7 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
     let mut raised = false;
     let mut last_recv = f64::NAN;
     let mut filter = SeverityFilter::new(args.min_severity);
-    let mut say = Say::stderr(args.src.verbose);
+    let mut say = Say::stderr(args.src.problems.verbose);
     judge_stream(&mut stream, &mut engine, stop, &mut say, |j| {
         let (change, recv_t) = match j {
             Judgement::Row(judged, change) => {
