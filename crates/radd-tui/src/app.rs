@@ -431,14 +431,14 @@ impl App {
         }
         match self.silence.silence(s, phase) {
             Some(Change::Raised(a)) => self.silence_alerts.push(a),
-            Some(Change::Cleared(done)) => {
+            Some(Change::Escalated(now) | Change::Cleared(now)) => {
                 match self
                     .silence_alerts
                     .iter_mut()
-                    .rfind(|a| a.end.is_none() && a.kind == done.kind)
+                    .rfind(|a| a.end.is_none() && a.kind == now.kind)
                 {
-                    Some(open) => *open = done,
-                    None => self.silence_alerts.push(done),
+                    Some(open) => *open = now,
+                    None => self.silence_alerts.push(now),
                 }
             }
             None => {}

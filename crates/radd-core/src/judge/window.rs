@@ -229,8 +229,11 @@ impl AlertKind {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Alert {
     pub kind: AlertKind,
-    /// How serious it is when raised.
+    /// How serious it is: when raised, then the most serious it has become.
     pub severity: Severity,
+    /// Row time at which it last became more serious while open ([`Change::Escalated`]);
+    /// `None` if it never did.
+    pub escalated: Option<f64>,
     /// Row time at which the window crossed the threshold.
     pub start: f64,
     /// Row time at which it fell back below; `None` while the alert is open.
@@ -259,12 +262,13 @@ impl Alert {
     }
 }
 
-/// Where an alert stands when it is reported: just raised, just cleared, or still open
-/// when the stream ended.
+/// Where an alert stands when it is reported: just raised, just more serious than it
+/// was, just cleared, or still open when the stream ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum AlertState {
     Raised,
+    Escalated,
     Cleared,
     Open,
 }
@@ -273,16 +277,17 @@ impl AlertState {
     pub fn name(self) -> &'static str {
         match self {
             AlertState::Raised => "raised",
+            AlertState::Escalated => "escalated",
             AlertState::Cleared => "cleared",
             AlertState::Open => "open",
         }
     }
 
-    /// How a notifier files an alert in this state: raised, it is as serious as the
-    /// alert; its end is news.
+    /// How a notifier files an alert in this state: raised or escalated, it is as
+    /// serious as the alert; its end is news.
     pub fn severity(self, alert: &Alert) -> Severity {
         match self {
-            AlertState::Raised => alert.severity,
+            AlertState::Raised | AlertState::Escalated => alert.severity,
             AlertState::Cleared | AlertState::Open => Severity::Info,
         }
     }
@@ -292,6 +297,10 @@ impl AlertState {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Change {
     Raised(Alert),
+    /// The open alert became more serious than it was raised or last reported as: a
+    /// warning that an operator filtering on critical alerts has not seen turned critical
+    /// (rates swinging, then the attitude lost).
+    Escalated(Alert),
     Cleared(Alert),
 }
 
@@ -299,13 +308,14 @@ impl Change {
     pub fn state(&self) -> AlertState {
         match self {
             Change::Raised(_) => AlertState::Raised,
+            Change::Escalated(_) => AlertState::Escalated,
             Change::Cleared(_) => AlertState::Cleared,
         }
     }
 
     pub fn alert(&self) -> &Alert {
         match self {
-            Change::Raised(a) | Change::Cleared(a) => a,
+            Change::Raised(a) | Change::Escalated(a) | Change::Cleared(a) => a,
         }
     }
 }
@@ -327,15 +337,15 @@ impl SeverityFilter {
         }
     }
 
-    /// Whether `alert` in `state` is reported. An alert that grew more serious while open
-    /// is reported when it ends, at the severity it reached.
+    /// Whether `alert` in `state` is reported. An alert that grows serious enough while
+    /// open is reported when it does (escalated), and then when it ends.
     pub fn pass(&mut self, alert: &Alert, state: AlertState) -> bool {
         let key = (alert.kind, alert.start);
         let was_passed = self.passed.contains(&key);
         match state {
-            AlertState::Raised => {
+            AlertState::Raised | AlertState::Escalated => {
                 let pass = alert.severity >= self.min;
-                if pass {
+                if pass && !was_passed {
                     self.passed.push(key);
                 }
                 pass
@@ -450,12 +460,17 @@ impl Window {
             if !open.alert.phases.contains(&phase) {
                 open.alert.phases.push(phase);
             }
-            open.alert.severity = open.alert.severity.max(severity);
+            if severity > open.alert.severity {
+                open.alert.severity = severity;
+                open.alert.escalated = Some(t);
+                return Some(Change::Escalated(open.alert.clone()));
+            }
             return None;
         }
         let alert = Alert {
             kind,
             severity,
+            escalated: None,
             start: t,
             end: None,
             onset,
@@ -622,7 +637,13 @@ impl Window {
                 count_reasons(&mut alert.reasons, &reasons);
                 self.summary.add(&newest.findings);
                 self.summary.add_texts(&newest.texts);
+                let was = alert.severity;
                 sync_summary(alert, &self.summary);
+                alert.severity = alert.severity.max(was);
+                if alert.severity > was {
+                    alert.escalated = Some(t);
+                    return Some(Change::Escalated(alert.clone()));
+                }
                 None
             }
             None if raises => {
@@ -638,6 +659,7 @@ impl Window {
                 let mut alert = Alert {
                     kind: AlertKind::Window,
                     severity: Severity::Warning,
+                    escalated: None,
                     start: t,
                     end: None,
                     onset,
@@ -908,6 +930,70 @@ mod tests {
         assert!(!raises_at_once(&judged(Some(true), false)));
     }
 
+    /// An armed row at `t` breaking `broken`, judged by rules alone.
+    fn judged_breaking(t: f64, broken: Vec<crate::judge::matrix::Violation>) -> Judged {
+        use crate::judge::matrix::{Cell, Decision, Pace};
+        let mut row = crate::telemetry::Row::empty(t);
+        row.armed = Some(true);
+        row.phase = Phase::OnMission;
+        Judged {
+            row,
+            decision: Decision {
+                cell: Cell::of(!broken.is_empty(), false, true),
+                violations: broken,
+                rules_checked: 2,
+                rules_not_checked: 0,
+                votes: Vec::new(),
+                ensemble_anomalous: false,
+                not_scored: None,
+                pace: Pace::EveryRow,
+            },
+        }
+    }
+
+    #[test]
+    fn an_open_alert_that_turns_critical_is_reported_again_once() {
+        use crate::judge::matrix::Violation;
+        let shaking = || vec![Violation::of("vibration_z", 70.0, 60.0, Severity::Warning)];
+        let lost = || {
+            let mut v = shaking();
+            v.push(Violation::of("roll_error", 0.6, 0.35, Severity::Critical));
+            v
+        };
+        let mut w = Window::new(cfg(3, 0.6, 0.3));
+        assert_eq!(w.push_judged(&judged_breaking(0.0, shaking())), None);
+        let Some(Change::Raised(raised)) = w.push_judged(&judged_breaking(0.2, shaking())) else {
+            panic!("raised by two of three rows")
+        };
+        assert_eq!(
+            (raised.severity, raised.escalated),
+            (Severity::Warning, None)
+        );
+        let Some(Change::Escalated(now)) = w.push_judged(&judged_breaking(0.4, lost())) else {
+            panic!("reported again when a critical rule breaks")
+        };
+        assert_eq!(now.severity, Severity::Critical);
+        assert_eq!(
+            (now.start, now.escalated),
+            (0.2, Some(0.4)),
+            "the same alert"
+        );
+        assert_eq!(AlertState::Escalated.severity(&now), Severity::Critical);
+        assert_eq!(
+            w.push_judged(&judged_breaking(0.6, lost())),
+            None,
+            "critical already"
+        );
+        // Filtering on critical, the operator hears of it when it turns critical and
+        // when it ends.
+        let mut critical = SeverityFilter::new(Severity::Critical);
+        assert!(!critical.pass(&raised, AlertState::Raised));
+        assert!(critical.pass(&now, AlertState::Escalated));
+        let mut done = now.clone();
+        done.end = Some(1.0);
+        assert!(critical.pass(&done, AlertState::Cleared));
+    }
+
     /// 0.2-s rows; every fifth closes a one-second model row and carries `learnt`.
     fn paced_run(defaults: &[bool], learnt: &[bool]) -> Vec<Alert> {
         let cfg = cfg(10, 0.6, 0.3).with_paced_length(5).expect("valid");
@@ -995,6 +1081,7 @@ mod tests {
         let mut a = Alert {
             kind: AlertKind::Window,
             severity: Severity::Warning,
+            escalated: None,
             start: 10.0,
             end: None,
             onset: 9.0,

@@ -20,21 +20,24 @@ pub const MAX_CHUNKS: usize = 4;
 pub fn statustext_text(alert: &Alert, state: AlertState) -> String {
     let text = match alert.summary.first() {
         Some(reason) => match (state, alert.end) {
-            (AlertState::Raised, _) => format!("radd: {reason}"),
+            (AlertState::Raised | AlertState::Escalated, _) => format!("radd: {reason}"),
             (_, Some(end)) => format!("radd: clear {:.0}s: {reason}", end - alert.start),
             _ => format!("radd: open: {reason}"),
         },
         None => {
             let top = top_reason(&alert.reasons).unwrap_or("anomaly");
             let others = alert.reasons.len().saturating_sub(1);
-            let more = if others > 0 && state == AlertState::Raised {
+            let news = matches!(state, AlertState::Raised | AlertState::Escalated);
+            let more = if others > 0 && news {
                 format!(" +{others}")
             } else {
                 String::new()
             };
             let phase = alert.phases.first().map_or("", |p| p.name());
             match (state, alert.end) {
-                (AlertState::Raised, _) => format!("radd: ALERT {top}{more} {phase}"),
+                (AlertState::Raised | AlertState::Escalated, _) => {
+                    format!("radd: ALERT {top}{more} {phase}")
+                }
                 (_, Some(end)) => format!("radd: clear {top} {phase} {:.0}s", end - alert.start),
                 _ => format!("radd: open {top} {phase}"),
             }
@@ -112,6 +115,7 @@ mod tests {
         Alert {
             kind: crate::judge::window::AlertKind::Window,
             severity: Severity::Warning,
+            escalated: None,
             start: 80.0,
             end,
             onset: 78.0,
@@ -159,6 +163,8 @@ mod tests {
         let raised = statustext_text(&a, AlertState::Raised);
         assert_eq!(raised, "radd: roll 64deg against 7deg commanded while the ");
         assert_eq!(raised.len(), STATUSTEXT_LEN);
+        // Turned more serious, it is news told the same way, at its new severity.
+        assert_eq!(statustext_text(&a, AlertState::Escalated), raised);
         assert!(
             statustext_text(&a, AlertState::Cleared).starts_with("radd: clear 26s: roll 64deg")
         );

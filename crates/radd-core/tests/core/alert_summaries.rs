@@ -13,8 +13,15 @@ use radd_core::telemetry::DEFAULT_RATE_HZ;
 
 use crate::common::{builtin_model, root};
 
-/// The flight's first alert as it was raised, and as it stood when it ended.
-fn first_alert(file: &str, quad_rules: bool) -> (Alert, Alert) {
+/// The flight's first alert as it was raised, as it was told again when it first became
+/// more serious (if it did), and as it stood when it ended.
+struct Told {
+    raised: Alert,
+    escalated: Option<Alert>,
+    ended: Alert,
+}
+
+fn first_alert(file: &str, quad_rules: bool) -> Told {
     let cfg = if quad_rules {
         EngineConfig {
             rules: vec![
@@ -34,51 +41,80 @@ fn first_alert(file: &str, quad_rules: bool) -> (Alert, Alert) {
         ..window::default_window()
     });
     let mut raised = None;
+    let mut escalated = None;
     for j in &rows {
         match (w.push_judged(j), &raised) {
             (Some(Change::Raised(a)), None) => raised = Some(a),
-            (Some(Change::Cleared(a)), Some(r)) => return (r.clone(), a),
+            (Some(Change::Escalated(a)), Some(_)) if escalated.is_none() => escalated = Some(a),
+            (Some(Change::Cleared(ended)), Some(r)) => {
+                return Told {
+                    raised: r.clone(),
+                    escalated,
+                    ended,
+                };
+            }
             _ => {}
         }
     }
     let raised = raised.unwrap_or_else(|| panic!("{file}: no alert"));
-    let open = w.finish_all().into_iter().next().expect("still open");
-    (raised, open)
+    let ended = w.finish_all().into_iter().next().expect("still open");
+    Told {
+        raised,
+        escalated,
+        ended,
+    }
 }
 
+fn told(a: &Alert) -> (Severity, Vec<&str>) {
+    (a.severity, a.summary.iter().map(String::as_str).collect())
+}
+
+/// What the flight's first alert says when raised, and that it is not told again.
 fn says(file: &str, quad_rules: bool, severity: Severity, summary: &[&str]) {
-    let (a, _) = first_alert(file, quad_rules);
+    let first = first_alert(file, quad_rules);
+    assert_eq!(told(&first.raised), (severity, summary.to_vec()), "{file}");
+    assert_eq!(first.escalated, None, "{file}");
+}
+
+/// What the flight's first alert says when raised as a warning, and when told again as
+/// critical; returns it as it ended.
+fn says_then_critical(file: &str, warning: &[&str], critical: &[&str]) -> Alert {
+    let first = first_alert(file, false);
     assert_eq!(
-        (
-            a.severity,
-            a.summary.iter().map(String::as_str).collect::<Vec<_>>()
-        ),
-        (severity, summary.to_vec()),
+        told(&first.raised),
+        (Severity::Warning, warning.to_vec()),
         "{file}"
     );
+    let now = first
+        .escalated
+        .unwrap_or_else(|| panic!("{file}: never critical"));
+    assert_eq!(
+        told(&now),
+        (Severity::Critical, critical.to_vec()),
+        "{file}"
+    );
+    first.ended
 }
 
 #[test]
 fn a_motor_failure_names_the_attitude_lost_and_the_saturated_motor() {
-    says(
+    // The vehicle shakes as the motor fails, then leaves its attitude target.
+    says_then_critical(
         "sitl/motor_failure_crash_01.tlog",
-        false,
-        Severity::Critical,
+        &["roll and pitch rates swinging 81°/s"],
         &[
             "roll 37° off the 6° commanded",
             "motor 1 at 95 % output, lowest 15 %",
         ],
     );
-    // The hexa's lost attitude alerts before its motors are told apart; by the time
+    // The hexa's lost attitude is told before its motors are told apart; by the time
     // the alert ends they are.
     let hexa = "sitl-frames/f_hexa_motor_failure_01.tlog";
-    says(
+    let ended = says_then_critical(
         hexa,
-        false,
-        Severity::Critical,
+        &["roll and pitch rates swinging 43°/s"],
         &["pitch 23° off the 7° commanded"],
     );
-    let (_, ended) = first_alert(hexa, false);
     assert_eq!(
         ended.summary,
         [
@@ -150,7 +186,7 @@ fn strong_wind_names_the_shaking_and_the_ensemble() {
 
 #[test]
 fn the_defaults_name_a_strong_wind_by_the_lean_it_takes() {
-    let (raised, ended) = first_alert("sitl-frames/f_y6_wind_strong_01.tlog", false);
+    let Told { raised, ended, .. } = first_alert("sitl-frames/f_y6_wind_strong_01.tlog", false);
     assert_eq!(raised.severity, Severity::Warning);
     assert_eq!(
         raised.summary,
@@ -179,6 +215,6 @@ fn an_oscillating_tune_names_the_swinging_rates() {
         "sitl-frames/f_quadx4s_oscillation_01.tlog",
         false,
         Severity::Warning,
-        &["roll and pitch rates swinging 66°/s"],
+        &["roll and pitch rates swinging 46°/s"],
     );
 }

@@ -3,8 +3,8 @@
 //! With the defaults (rules that hold on any multirotor, chosen on the quads of
 //! fixtures/sitl): not one alert on any normal flight of any frame, the frames of
 //! fixtures/frames.toml all held out, and at the default 5 rows/s an alert within 2 s of
-//! every motor, barometer and battery fault the quantities show, 1.5 s at the median, and
-//! within 3 s of the mis-tuned quad's oscillation and of both strong winds. With the SITL
+//! every motor, barometer, battery and rate-loop fault the quantities show, 1.5 s at the
+//! median, and within 3 s of both strong winds. With the SITL
 //! quad's own rules and model (what `radd learn` makes of a vehicle), at the 5 rows/s it
 //! is judged at by default: an alert within 2 s of each of its faults (the moderate wind
 //! aside), 1.5 s at the median, and no alert on its held-out normal flights
@@ -36,22 +36,27 @@ fn evaluate(manifest: &str, cfg: &EngineConfig, rate: f64) -> Report {
 }
 
 /// Faults a universal quantity shows, with how soon after the onset the defaults must
-/// alert: motors, attitude, the autopilot's health bits and the pack within 2 s (alerts an
-/// operator can act on); rate loops that oscillate and a wind past half the lean limit
-/// within 3 s (the time asked of a vehicle radd never learned). A degraded motor that an
+/// alert: motors, attitude, rate loops that oscillate, the autopilot's health bits and the
+/// pack within 2 s (alerts an operator can act on); a wind past half the lean limit within
+/// 3 s (the time asked of a vehicle radd never learned). A degraded motor that an
 /// octa's seven others make up for without leaving its attitude target shows in none.
 fn seen_by_defaults(kind: FaultKind, frame: Option<&str>) -> Option<f64> {
     match kind {
-        FaultKind::MotorFailure | FaultKind::MotorFailureCrash | FaultKind::BatterySag => Some(2.0),
+        // Rate loops that oscillate swing from lift-off (the onset), past the bound within
+        // 2 s as the second the swing is taken over fills with airborne samples.
+        FaultKind::MotorFailure
+        | FaultKind::MotorFailureCrash
+        | FaultKind::BatterySag
+        | FaultKind::Oscillation => Some(2.0),
         // A quad has no spare motor: one at 70 % throws it off its roll target.
         FaultKind::ActuatorDegraded if frame.is_none() => Some(2.0),
         // The autopilot reports the barometers unhealthy, which alerts at once: within
         // the next SYS_STATUS (2 Hz in the fixtures) and the row that carries it.
         FaultKind::BaroFailure => Some(0.7),
-        // Rate loops that oscillate, and a wind that takes over half the vehicle's lean
-        // limit, which its push passes 1.5-2 s after it rises; a moderate wind (4.5 m/s)
-        // the vehicle rides out is weather, not a fault.
-        FaultKind::Oscillation | FaultKind::WindStrong => Some(3.0),
+        // A wind that takes over half the vehicle's lean limit, which its push passes
+        // 1.5-2 s after it rises; a moderate wind (4.5 m/s) the vehicle rides out is
+        // weather, not a fault.
+        FaultKind::WindStrong => Some(3.0),
         _ => None,
     }
 }

@@ -78,7 +78,8 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
         if !filter.pass(change.alert(), change.state()) {
             return Ok(());
         }
-        raised |= change.state() == AlertState::Raised;
+        // An alert is reported when raised, or first when it grows serious enough.
+        raised |= matches!(change.state(), AlertState::Raised | AlertState::Escalated);
         let ev = AlertEvent {
             alert: change.alert(),
             state: change.state(),

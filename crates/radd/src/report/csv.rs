@@ -164,15 +164,24 @@ pub fn judged_csv_header() -> Vec<String> {
 /// CSV columns of an alert.
 pub fn alert_csv_header() -> Vec<String> {
     [
-        "state", "start", "end", "onset", "phases", "reasons", "rows", "kind", "severity",
+        "state",
+        "start",
+        "end",
+        "onset",
+        "phases",
+        "reasons",
+        "rows",
+        "kind",
+        "severity",
         "summary",
+        "escalated",
     ]
     .map(String::from)
     .to_vec()
 }
 
 /// An alert as a CSV record: state, start, end, onset, phases, reasons, rows, kind,
-/// severity, summary.
+/// severity, summary, escalated.
 pub fn alert_csv_record(a: &Alert, state: AlertState) -> Vec<String> {
     vec![
         state.name().to_string(),
@@ -193,5 +202,6 @@ pub fn alert_csv_record(a: &Alert, state: AlertState) -> Vec<String> {
         a.kind.name().to_string(),
         a.severity.name().to_string(),
         a.summary.join("; "),
+        a.escalated.map(format_num).unwrap_or_default(),
     ]
 }

@@ -232,6 +232,7 @@ pub fn alert_json(a: &Alert, state: AlertState) -> Map<String, Value> {
     obj.insert("severity".into(), json!(a.severity.name()));
     obj.insert("start".into(), num(a.start));
     obj.insert("end".into(), a.end.map_or(Value::Null, num));
+    obj.insert("escalated".into(), a.escalated.map_or(Value::Null, num));
     obj.insert("onset".into(), num(a.onset));
     obj.insert(
         "phases".into(),

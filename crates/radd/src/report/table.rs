@@ -123,6 +123,12 @@ pub fn alert_line(a: &Alert, state: AlertState) -> String {
             fmt_t(a.onset),
             phases.join(", "),
         ),
+        (AlertState::Escalated, _) => format!(
+            "ALERT now {severity} at {}, raised at {} in {}: {why}",
+            fmt_t(a.escalated.unwrap_or(a.start)),
+            fmt_t(a.start),
+            phases.join(", "),
+        ),
         (_, Some(end)) => format!(
             "ALERT cleared at {}, raised at {}, {} rows, phases {}: {why}",
             fmt_t(end),
@@ -149,7 +155,7 @@ fn silence_line(a: &Alert, state: AlertState) -> String {
     let silent = silent.join(", ");
     let phase = a.phases.first().map_or("", |p| p.name());
     match (state, a.end) {
-        (AlertState::Raised, _) => format!(
+        (AlertState::Raised | AlertState::Escalated, _) => format!(
             "ALERT raised at {} (onset {}) in {phase}: the vehicle is silent: no {silent} (critical)",
             fmt_t(a.start),
             fmt_t(a.onset)

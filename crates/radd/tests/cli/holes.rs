@@ -128,7 +128,11 @@ fn what_a_hook_starts_in_the_background_does_not_outlive_the_watch() {
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(1), "{stderr}");
     let pids = std::fs::read_to_string(&pids).unwrap();
-    assert_eq!(pids.lines().count(), 2, "raised and cleared ran the hook");
+    assert_eq!(
+        pids.lines().count(),
+        3,
+        "raised, escalated (critical) and cleared ran the hook"
+    );
     for pid in pids.lines() {
         assert!(
             std::fs::read_to_string(format!("/proc/{pid}/stat")).is_err(),

@@ -27,6 +27,7 @@ mod replay_dataflash;
 mod report_html;
 mod rules_check;
 mod rules_latency_flight;
+mod severity;
 mod silence;
 mod support;
 mod tui_slider;

@@ -40,7 +40,7 @@ fn sel(s: &str) -> Selector {
 fn check_alerts(log: &Path) -> usize {
     crate::support::check_alert_records(log, &[])
         .iter()
-        .filter(|v| v["state"] != "raised")
+        .filter(|v| v["state"] == "cleared" || v["state"] == "open")
         .count()
 }
 

@@ -145,7 +145,7 @@ fn every_slider_step_counts_the_silence_of_a_vehicle_gone_quiet() {
 fn check_summaries(flight: &Path) -> Vec<(String, Vec<String>)> {
     check_alert_records(flight, &[])
         .iter()
-        .filter(|l| l["state"] != "raised")
+        .filter(|l| l["state"] == "cleared" || l["state"] == "open")
         .map(|l| {
             let summary = l["summary"]
                 .as_array()

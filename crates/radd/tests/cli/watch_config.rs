@@ -47,10 +47,10 @@ fn the_config_file_sets_what_the_flags_do_not() {
     assert_eq!(out.status.code(), Some(1), "{out:?}");
     assert_eq!(
         states(&dir.path().join("from-config.jsonl")),
-        ["raised", "cleared"]
+        ["raised", "escalated", "cleared"]
     );
     let stdout = String::from_utf8(out.stdout).unwrap();
-    assert!(stdout.starts_with("ALERT raised at 1:18.8"), "{stdout}");
+    assert!(stdout.starts_with("ALERT raised at 1:18.4"), "{stdout}");
 
     // A flag wins over the file: the log goes where the flag says, not to the file's.
     let flag_log = dir.path().join("from-flag.jsonl");
@@ -62,10 +62,10 @@ fn the_config_file_sets_what_the_flags_do_not() {
         flag_log.to_str().unwrap(),
     ]);
     assert_eq!(out.status.code(), Some(1));
-    assert_eq!(states(&flag_log), ["raised", "cleared"]);
+    assert_eq!(states(&flag_log), ["raised", "escalated", "cleared"]);
     assert_eq!(
         states(&dir.path().join("from-config.jsonl")).len(),
-        2,
+        3,
         "appended to only by the first run"
     );
 

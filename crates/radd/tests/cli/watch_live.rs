@@ -134,9 +134,11 @@ fn watch_with_a_ground_station_expecting(
     assert_eq!(status.code(), Some(2), "the link lost for good: {stderr}");
     assert!(stderr.contains("link lost"), "{stderr}");
     assert_eq!(
-        json_lines(&alerts).iter().any(|a| a["state"] == "raised"),
+        json_lines(&alerts)
+            .iter()
+            .any(|a| a["state"] == "raised" || a["state"] == "escalated"),
         alerts_expected,
-        "an alert was raised"
+        "an alert was reported"
     );
     assert_eq!(gcs.line().split_whitespace().next(), Some("sent"));
     let said = json_lines(&recv);
@@ -161,16 +163,37 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
     let (logged, texts) = watch_with_a_ground_station(&[]);
     let raised: Vec<&Value> = logged.iter().filter(|a| a["state"] == "raised").collect();
     assert!(!raised.is_empty(), "no alert raised: {logged:?}");
-    // The motor failure breaks the critical attitude and motor rules.
-    assert_eq!(raised[0]["severity"], "critical", "{logged:?}");
-    for alert in &logged {
+    // The failing motor swings the rates (a warning) before the quad leaves its attitude
+    // target and the motor saturates (critical rules): the same alert, told again.
+    assert_eq!(raised[0]["severity"], "warning", "{logged:?}");
+    let escalated = logged
+        .iter()
+        .find(|a| a["state"] == "escalated")
+        .unwrap_or_else(|| panic!("never critical: {logged:?}"));
+    assert_eq!(escalated["severity"], "critical");
+    assert_eq!(escalated["start"], raised[0]["start"], "{logged:?}");
+    check_statustexts(&logged, &texts);
+
+    // Told only of critical alerts, the ground station hears of this one as it turns
+    // critical, and of its end.
+    let (logged, texts) = watch_with_a_ground_station(&["--min-severity", "critical"]);
+    let states: Vec<&str> = logged.iter().filter_map(|a| a["state"].as_str()).collect();
+    assert_eq!(states.first(), Some(&"escalated"), "{logged:?}");
+    assert!(!states.contains(&"raised"), "{logged:?}");
+    check_statustexts(&logged, &texts);
+}
+
+/// Every alert logged reached the ground station within 2 s of radd's decision, as its
+/// first reason in words in one message, at its severity.
+fn check_statustexts(logged: &[Value], texts: &[Value]) {
+    for alert in logged {
         let start = alert["start"].as_f64().unwrap();
         assert!(
             start >= FAULT_START_S,
             "an alert at {start} s, before the motor failed"
         );
         let text = alert["text"].as_str().unwrap();
-        let got = received(&texts, text)
+        let got = received(texts, text)
             .unwrap_or_else(|| panic!("the ground station never got {text:?}: {texts:?}"));
         let latency = got["time"].as_f64().unwrap() - alert["wall_t"].as_f64().unwrap();
         assert!(
@@ -181,7 +204,7 @@ fn the_ground_station_gets_the_alert_as_statustext_within_two_seconds() {
         let first = alert["summary"][0].as_str().unwrap().replace('°', "deg");
         let (severity, prefix) =
             match (alert["state"].as_str().unwrap(), alert["severity"].as_str()) {
-                ("raised", Some("critical")) => (2, "radd: ".to_string()),
+                ("raised" | "escalated", Some("critical")) => (2, "radd: ".to_string()),
                 ("raised", Some("warning")) => (4, "radd: ".to_string()),
                 ("cleared", _) => (
                     6,
@@ -381,10 +404,11 @@ fn a_hanging_hook_is_killed_at_its_timeout_and_detection_goes_on() {
         .iter()
         .map(|a| a["state"].as_str().unwrap())
         .collect();
-    assert_eq!(states, ["raised", "cleared"], "{stderr}");
-    // Both runs happened, one after the other, each killed with its whole group.
+    // Raised as a warning (the rates swing), told again as it turns critical.
+    assert_eq!(states, ["raised", "escalated", "cleared"], "{stderr}");
+    // Every run happened, one after the other, each killed with its whole group.
     let runs = read_pids();
-    assert_eq!(runs.len(), 2, "{runs:?}\n{stderr}");
+    assert_eq!(runs.len(), 3, "{runs:?}\n{stderr}");
     for pid in &runs {
         assert!(!group_alive(*pid), "hook {pid} still running");
     }
@@ -392,7 +416,7 @@ fn a_hanging_hook_is_killed_at_its_timeout_and_detection_goes_on() {
         stderr
             .matches("--on-alert still running after 3.0 s: killed")
             .count(),
-        2,
+        3,
         "{stderr}"
     );
     // Each got its alert on stdin, as radd logged it.
