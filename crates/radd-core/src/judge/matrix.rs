@@ -48,6 +48,23 @@ impl From<&crate::judge::rules::Violation> for Violation {
 }
 
 #[cfg(test)]
+impl Decision {
+    /// A row judged by rules alone, breaking `violations`, for the judge's unit tests.
+    pub(crate) fn by_rules(violations: Vec<Violation>) -> Decision {
+        Decision {
+            cell: Cell::of(!violations.is_empty(), false, true),
+            violations,
+            rules_checked: 1,
+            rules_not_checked: 0,
+            votes: Vec::new(),
+            ensemble_anomalous: false,
+            not_scored: None,
+            pace: Pace::EveryRow,
+        }
+    }
+}
+
+#[cfg(test)]
 impl Violation {
     /// A broken rule `r.SUBJECT` for the judge's unit tests.
     pub(crate) fn of(subject: &str, value: f64, bound: f64, severity: Severity) -> Violation {

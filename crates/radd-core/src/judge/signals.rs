@@ -739,7 +739,7 @@ pub fn between<R: JudgedRows + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::judge::matrix::{Cell, Decision, Pace};
+    use crate::judge::matrix::Decision;
 
     fn judged(t: f64, phase: Phase, violations: Vec<Violation>) -> Judged {
         let mut row = Row::empty(t);
@@ -749,19 +749,9 @@ mod tests {
         row.set(Field::NavRoll, 0.0);
         row.set(Field::RelativeAlt, 20.0);
         row.set(Field::AltError, 2.0);
-        let cell = Cell::of(!violations.is_empty(), false, true);
         Judged {
             row,
-            decision: Decision {
-                cell,
-                violations,
-                rules_checked: 1,
-                rules_not_checked: 0,
-                votes: Vec::new(),
-                ensemble_anomalous: false,
-                not_scored: None,
-                pace: Pace::EveryRow,
-            },
+            decision: Decision::by_rules(violations),
         }
     }
 

@@ -479,21 +479,12 @@ fn rank(f: &Finding) -> (Severity, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::judge::matrix::{Cell, Decision, Pace};
+    use crate::judge::matrix::Decision;
 
     fn judged(row: Row, violations: Vec<Violation>) -> Judged {
         Judged {
             row,
-            decision: Decision {
-                cell: Cell::RuleBroken,
-                violations,
-                rules_checked: 1,
-                rules_not_checked: 0,
-                votes: Vec::new(),
-                ensemble_anomalous: false,
-                not_scored: None,
-                pace: Pace::EveryRow,
-            },
+            decision: Decision::by_rules(violations),
         }
     }
 

@@ -894,33 +894,18 @@ mod tests {
 
     #[test]
     fn only_an_armed_row_raises_at_once() {
-        use crate::judge::matrix::{Cell, Decision, Pace, Violation};
+        use crate::judge::matrix::{Decision, Violation};
         use crate::telemetry::Row;
         let judged = |armed: Option<bool>, at_once: bool| {
             let mut row = Row::empty(1.0);
             row.armed = armed;
+            let broken = Violation {
+                at_once,
+                ..Violation::of("baro_healthy", 0.0, 1.0, Severity::Critical)
+            };
             Judged {
                 row,
-                decision: Decision {
-                    cell: Cell::RuleBroken,
-                    violations: vec![Violation {
-                        rule: "domain.baro-healthy".into(),
-                        subject: "baro_healthy".into(),
-                        value: 0.0,
-                        bound: 1.0,
-                        distance: 1.0,
-                        severity: Severity::Critical,
-                        text: String::new(),
-                        at_once,
-                        learnt: false,
-                    }],
-                    rules_checked: 1,
-                    rules_not_checked: 0,
-                    votes: Vec::new(),
-                    ensemble_anomalous: false,
-                    not_scored: None,
-                    pace: Pace::EveryRow,
-                },
+                decision: Decision::by_rules(vec![broken]),
             }
         };
         assert!(raises_at_once(&judged(Some(true), true)));
@@ -932,22 +917,12 @@ mod tests {
 
     /// An armed row at `t` breaking `broken`, judged by rules alone.
     fn judged_breaking(t: f64, broken: Vec<crate::judge::matrix::Violation>) -> Judged {
-        use crate::judge::matrix::{Cell, Decision, Pace};
         let mut row = crate::telemetry::Row::empty(t);
         row.armed = Some(true);
         row.phase = Phase::OnMission;
         Judged {
             row,
-            decision: Decision {
-                cell: Cell::of(!broken.is_empty(), false, true),
-                violations: broken,
-                rules_checked: 2,
-                rules_not_checked: 0,
-                votes: Vec::new(),
-                ensemble_anomalous: false,
-                not_scored: None,
-                pace: Pace::EveryRow,
-            },
+            decision: crate::judge::matrix::Decision::by_rules(broken),
         }
     }
 
