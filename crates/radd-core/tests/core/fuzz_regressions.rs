@@ -78,4 +78,11 @@ fn the_fuzz_seeds_meant_to_load_still_load() {
         profiles += 1;
     }
     assert!(profiles >= 2, "{profiles} profile seeds");
+    for entry in std::fs::read_dir(corpus.join("rules")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.display().to_string();
+        if let Err(e) = radd_core::judge::rules::RuleSet::from_toml_str(&name, &read(&path)) {
+            panic!("{e}");
+        }
+    }
 }

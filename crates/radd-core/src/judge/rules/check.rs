@@ -19,7 +19,8 @@ pub struct Violation {
     pub distance: f64,
     pub direction: Direction,
     pub severity: Severity,
-    /// The rule raises its alert at once when broken while armed ([`Rule::at_once`]).
+    /// Broken while armed in this row's phase, the rule raises its alert at once
+    /// ([`Rule::at_once`]).
     pub at_once: bool,
     /// For a person: "throttle 12 % below 31 % while ON MISSION".
     pub sentence: String,
@@ -305,6 +306,9 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
         out.violations
             .extend(test_rule(rules, c.rule, x, request, answered));
     }
+    for v in &mut out.violations {
+        v.at_once = rules[v.rule].at_once.holds_in(row.phase);
+    }
     out.not_checked = not_checked;
     out.checked = phase.plain.len() + phase.fields.len() + phase.others.len() - not_checked;
     out
@@ -391,7 +395,8 @@ fn violation(
         distance,
         direction,
         severity: rule.severity,
-        at_once: rule.at_once,
+        // Where it holds depends on the row's phase: set by `check`.
+        at_once: false,
         // Files with control characters in a sentence are refused when read; a rule made
         // in code gets the same protection here, before any terminal sees it.
         sentence: crate::text::sanitize(&sentence),
@@ -419,6 +424,43 @@ mod tests {
     use crate::judge::rules::RuleSet;
     use crate::telemetry::Field;
     use crate::telemetry::row::GroundTransition;
+
+    #[test]
+    fn a_rule_alerts_at_once_only_in_the_phases_it_names() {
+        let rules = RuleSet::from_toml_str(
+            "t.toml",
+            r#"
+[[rule]]
+id = "any.rate-swing"
+scope = "universal"
+field = "rate_swing"
+max = 0.7
+severity = "warning"
+at_once = ["ON MISSION", "LANDING"]
+domain = { by = "test", why = "test" }
+"#,
+        )
+        .unwrap();
+        let mut row = Row::empty(0.0);
+        row.set(Field::RateSwing, 1.0);
+        let at_once = |row: &Row| -> Vec<bool> {
+            rules
+                .check(row)
+                .violations
+                .iter()
+                .map(|v| v.at_once)
+                .collect()
+        };
+        for (phase, wanted) in [
+            (Phase::OnMission, true),
+            (Phase::Landing, true),
+            (Phase::Manual, false),
+            (Phase::Takeoff, false),
+        ] {
+            row.phase = phase;
+            assert_eq!(at_once(&row), [wanted], "{phase:?}");
+        }
+    }
 
     #[test]
     fn a_row_between_ground_and_air_is_judged_by_the_universal_rules_alone() {

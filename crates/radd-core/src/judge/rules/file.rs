@@ -9,7 +9,7 @@
 //! max = 100.0
 //! when = { armed = true }          # optional guard; field = "baro_present", equals = 1 and vehicles = ["multirotor"] also possible
 //! severity = "warning"             # info | warning | critical
-//! at_once = true                   # optional: broken while armed, it raises its alert without the window
+//! at_once = true                   # optional: broken while armed, it raises its alert without the window (or a list of phases where it does)
 //! sentence = "{subject} {distance} {unit} {direction} {bound} {unit}{while}"   # optional
 //! domain = { by = "radd maintainers", why = "…" }    # or mined = { rows, flights, support, confidence }
 //! ```
@@ -22,11 +22,11 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::model::{
-    Condition, Guard, Limit, MinedSource, PLACEHOLDERS, Provenance, Rule, Scope, Subject,
+    AtOnce, Condition, Guard, Limit, MinedSource, PLACEHOLDERS, Provenance, Rule, Scope, Subject,
     placeholders,
 };
 use crate::judge::severity::Severity;
-use crate::telemetry::Field;
+use crate::telemetry::{Field, Phase};
 use crate::text::{LineIndex, control_chars, line_col};
 
 /// One problem in a rules file, located by line and column (both from 1).
@@ -108,11 +108,18 @@ struct RawRule {
     below: Option<Spanned<f64>>,
     when: Option<Spanned<RawGuard>>,
     severity: Severity,
-    #[serde(default)]
-    at_once: bool,
+    at_once: Option<Spanned<RawAtOnce>>,
     sentence: Option<Spanned<String>>,
     mined: Option<Spanned<RawMined>>,
     domain: Option<RawDomain>,
+}
+
+/// `at_once = true` (or `false`), or the phases in which it holds.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawAtOnce {
+    Flag(bool),
+    Phases(Vec<String>),
 }
 
 #[derive(Deserialize)]
@@ -273,6 +280,39 @@ fn rule_from_raw(
                 ),
             );
             Scope::Universal
+        }
+    };
+    let at_once = match r.at_once {
+        None => AtOnce::Never,
+        Some(a) => {
+            let at = a.span().start;
+            match a.into_inner() {
+                RawAtOnce::Flag(true) => AtOnce::Always,
+                RawAtOnce::Flag(false) => AtOnce::Never,
+                RawAtOnce::Phases(names) if names.is_empty() => {
+                    cx.err(
+                        at,
+                        "`at_once` lists no phase: give `true`, or the phases in which the rule alerts at once",
+                    );
+                    AtOnce::Never
+                }
+                RawAtOnce::Phases(names) => {
+                    let mut phases = Vec::new();
+                    for name in names {
+                        match Phase::from_name(&name) {
+                            Some(p) if !phases.contains(&p) => phases.push(p),
+                            Some(_) => {}
+                            None => cx.err(
+                                at,
+                                format!(
+                                    "unknown phase `{name}` in `at_once` (expected INITIALISATION, TAKEOFF, ON MISSION, RETURN TO ORIGIN, LANDING or MANUAL)"
+                                ),
+                            ),
+                        }
+                    }
+                    AtOnce::In(phases)
+                }
+            }
         }
     };
     let subjects =
@@ -521,7 +561,7 @@ fn rule_from_raw(
         condition,
         guard,
         severity: r.severity,
-        at_once: r.at_once,
+        at_once,
         sentence: r.sentence.map(Spanned::into_inner),
         provenance,
         origin: format!("{}:{line}", cx.name),
@@ -564,19 +604,36 @@ mod tests {
     }
 
     #[test]
-    fn at_once_is_off_unless_a_rule_says_so_and_must_be_a_boolean() {
+    fn at_once_is_off_unless_a_rule_says_so_everywhere_or_in_the_phases_it_names() {
         let rule = |extra: &str| {
             format!(
                 "[[rule]]\nid = \"x\"\nscope = \"universal\"\nfield = \"baro_healthy\"\n\
                  equals = 1\nseverity = \"critical\"\n{extra}domain = {{ by = \"t\", why = \"t\" }}\n"
             )
         };
-        let at_once = |text: &str| parse("r.toml", text).ok().map(|r| r[0].at_once);
-        assert_eq!(at_once(&rule("")), Some(false));
-        assert_eq!(at_once(&rule("at_once = true\n")), Some(true));
-        let Err(RuleFileError::Invalid(d)) = parse("r.toml", &rule("at_once = \"yes\"\n")) else {
-            panic!("refused")
-        };
-        assert_eq!(d[0].line, 7, "{d:?}");
+        let at_once = |text: &str| parse("r.toml", text).ok().map(|r| r[0].at_once.clone());
+        assert_eq!(at_once(&rule("")), Some(AtOnce::Never));
+        assert_eq!(at_once(&rule("at_once = false\n")), Some(AtOnce::Never));
+        assert_eq!(at_once(&rule("at_once = true\n")), Some(AtOnce::Always));
+        assert_eq!(
+            at_once(&rule(
+                "at_once = [\"TAKEOFF\", \"on_mission\", \"TAKEOFF\"]\n"
+            )),
+            Some(AtOnce::In(vec![Phase::Takeoff, Phase::OnMission]))
+        );
+        for (bad, says) in [
+            ("at_once = \"yes\"\n", ""),
+            (
+                "at_once = [\"CRUISE\"]\n",
+                "unknown phase `CRUISE` in `at_once`",
+            ),
+            ("at_once = []\n", "lists no phase"),
+        ] {
+            let Err(RuleFileError::Invalid(d)) = parse("r.toml", &rule(bad)) else {
+                panic!("{bad} refused")
+            };
+            assert_eq!(d[0].line, 7, "{d:?}");
+            assert!(d[0].message.contains(says), "{bad}: {}", d[0].message);
+        }
     }
 }

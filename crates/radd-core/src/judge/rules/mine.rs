@@ -23,7 +23,9 @@ use std::sync::Arc;
 
 use super::apriori;
 use super::file::quote;
-use super::model::{Condition, Guard, Limit, MinedSource, Provenance, Rule, Scope, Subject};
+use super::model::{
+    AtOnce, Condition, Guard, Limit, MinedSource, Provenance, Rule, Scope, Subject,
+};
 use crate::judge::severity::Severity;
 use crate::stream::Flight;
 use crate::telemetry::{Field, Phase, Row};
@@ -518,7 +520,7 @@ pub fn mine(flights: &[Flight], config: &MineConfig, command: &str) -> Mined {
                 },
                 guard: Guard::default(),
                 severity: Severity::Warning,
-                at_once: false,
+                at_once: AtOnce::Never,
                 sentence: None,
                 provenance: Provenance::Mined {
                     source: source.clone(),

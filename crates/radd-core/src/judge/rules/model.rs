@@ -38,6 +38,31 @@ impl Scope {
     }
 }
 
+/// Where a broken rule raises its alert without the window (`at_once` in a rules file).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum AtOnce {
+    /// It waits for the window.
+    #[default]
+    Never,
+    /// In every phase.
+    Always,
+    /// In these phases; in the others it waits for the window. For evidence that means a
+    /// fault only where the autopilot flies the vehicle: a pilot's stick may command what
+    /// the autopilot would not.
+    In(Vec<Phase>),
+}
+
+impl AtOnce {
+    /// Whether a row of `phase` that breaks the rule raises its alert at once.
+    pub fn holds_in(&self, phase: Phase) -> bool {
+        match self {
+            AtOnce::Never => false,
+            AtOnce::Always => true,
+            AtOnce::In(phases) => phases.contains(&phase),
+        }
+    }
+}
+
 /// What a rule looks at in a row.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Subject {
@@ -228,11 +253,11 @@ pub struct Rule {
     pub condition: Condition,
     pub guard: Guard,
     pub severity: Severity,
-    /// A row that breaks the rule while armed raises its alert at once, without waiting
-    /// for the window: for evidence that one reading cannot make, such as a sensor the
-    /// autopilot itself reports unhealthy, or an attitude off its target for a whole
+    /// Where a row that breaks the rule while armed raises its alert at once, without
+    /// waiting for the window: for evidence that one reading cannot make, such as a sensor
+    /// the autopilot itself reports unhealthy, or an attitude off its target for a whole
     /// second.
-    pub at_once: bool,
+    pub at_once: AtOnce,
     /// Template of the sentence shown when the rule is broken; `None` uses
     /// [`DEFAULT_SENTENCE`]. Placeholders: see [`PLACEHOLDERS`].
     pub sentence: Option<String>,
