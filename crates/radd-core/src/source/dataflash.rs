@@ -271,6 +271,8 @@ pub struct DataFlashReader<R> {
     formats: Vec<Option<MsgFormat>>,
     units: HashMap<u8, String>,
     mults: HashMap<u8, f64>,
+    /// Whether the log says its columns' units and multipliers (FMTU).
+    declared: Declared,
     counts: Vec<u64>,
     stats: SourceStats,
     junk_from: Option<u64>,
@@ -447,6 +449,7 @@ impl<R: Read> DataFlashReader<R> {
             formats,
             units: HashMap::new(),
             mults: HashMap::new(),
+            declared: Declared::NotYet,
             counts: vec![0; 256],
             stats: SourceStats::default(),
             junk_from: None,
@@ -768,6 +771,7 @@ impl<R: Read> DataFlashReader<R> {
                 self.formats[new_ty as usize] = Some(f);
             }
             Special::Fmtu => {
+                self.declared = Declared::Units;
                 let Some(target) = byte(&c1) else { return };
                 let units = c2
                     .as_ref()
@@ -1089,6 +1093,15 @@ impl<R: Read> DataFlashReader<R> {
             }
         }
         if !samples.is_empty() {
+            // A type's FMTU comes before its first record, so a log that declares units
+            // has declared some by its first record of flight data (parameters and the
+            // like may come before any).
+            let flight_data = samples.iter().any(|s| matches!(s, Sample::Value(..)));
+            if flight_data && self.declared == Declared::NotYet && !self.evidence_only {
+                self.declared = Declared::SaidNone;
+                let ev = self.problem(self.win.offset, NO_UNITS.into());
+                self.pending.push_back(ev);
+            }
             self.pending.push_back(Event::Samples {
                 t,
                 recv_t: t,
@@ -1097,6 +1110,22 @@ impl<R: Read> DataFlashReader<R> {
         }
     }
 }
+
+/// What a log has said of its units so far.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Declared {
+    NotYet,
+    /// An FMTU record was read.
+    Units,
+    /// Flight data came before any FMTU, and radd has said so ([`NO_UNITS`]).
+    SaidNone,
+}
+
+/// Said of a log without FMTU records, once, at its first record of flight data.
+pub const NO_UNITS: &str = "the log declares no units (no FMTU records; ArduPilot before \
+     about 2017 wrote none): values are read as stored, so a column whose unit or scale \
+     changed since (CTUN's climb rate in cm/s, its throttle out of 1000) is misread, and \
+     phases and alerts of this log may be wrong";
 
 /// Builds a message format from an FMT record; returns the length the format string
 /// implies, or None when it holds a character radd does not know.
@@ -1213,11 +1242,56 @@ mod tests {
                 Event::Samples { t, samples, .. } => {
                     out.extend(samples.into_iter().map(|s| (t, s)));
                 }
+                // These logs are written without FMTU, as old firmware wrote them.
+                Event::Problem(p) if p.what == NO_UNITS => {}
                 Event::Problem(p) => panic!("{p}"),
                 _ => {}
             }
         }
         out
+    }
+
+    /// The problems reading `log` gives, as (byte, text).
+    fn problems(log: Vec<u8>) -> Vec<(Location, String)> {
+        let mut r = DataFlashReader::new("synthetic".into(), io::Cursor::new(log));
+        let mut out = Vec::new();
+        while let Some(ev) = r.next_event() {
+            if let Event::Problem(p) = ev {
+                out.push((p.at, p.what));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_log_that_declares_no_units_is_told_so_once_at_its_first_flight_data() {
+        // A record is known to be aligned when a record of a known type follows it: the
+        // last FMT is followed by the types the others defined.
+        let mut log = fmt(7, "FMTU", "QBNN", "TimeUS,FmtType,UnitIds,MultIds");
+        log.extend(fmt(6, "CTUN", "Qff", "TimeUS,ThO,CRt"));
+        log.extend(fmt(1, "MSG", "QZ", "TimeUS,Message"));
+        let head = log.clone();
+        let ctun = |t_us: u64| {
+            let mut rest = 0.5f32.to_le_bytes().to_vec();
+            rest.extend(1.0f32.to_le_bytes());
+            rec(6, t_us, &rest)
+        };
+        let mut unitless = head.clone();
+        let first = unitless.len() as u64;
+        unitless.extend(ctun(1_000_000));
+        unitless.extend(ctun(2_000_000));
+        assert_eq!(
+            problems(unitless),
+            [(Location::Byte(first), NO_UNITS.to_string())]
+        );
+        // With the FMTU of CTUN before its records: nothing to say.
+        let mut declared = head;
+        let mut fmtu = vec![6u8];
+        fmtu.extend(b"-%n".iter().copied().chain([0; 13]));
+        fmtu.extend(b"-00".iter().copied().chain([0; 13]));
+        declared.extend(rec(7, 500_000, &fmtu));
+        declared.extend(ctun(1_000_000));
+        assert_eq!(problems(declared), []);
     }
 
     #[test]
