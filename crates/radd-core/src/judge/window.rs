@@ -283,12 +283,19 @@ impl AlertState {
         }
     }
 
-    /// How a notifier files an alert in this state: raised or escalated, it is as
-    /// serious as the alert; its end is news.
+    /// Whether the alert sounds in this state: just raised, or just more serious. That
+    /// is what the exit code counts and what a ground station is told as the alert.
+    pub fn sounds(self) -> bool {
+        matches!(self, AlertState::Raised | AlertState::Escalated)
+    }
+
+    /// How a notifier files an alert in this state: sounding, it is as serious as the
+    /// alert; its end is news.
     pub fn severity(self, alert: &Alert) -> Severity {
-        match self {
-            AlertState::Raised | AlertState::Escalated => alert.severity,
-            AlertState::Cleared | AlertState::Open => Severity::Info,
+        if self.sounds() {
+            alert.severity
+        } else {
+            Severity::Info
         }
     }
 }

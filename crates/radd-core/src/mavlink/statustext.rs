@@ -20,24 +20,21 @@ pub const MAX_CHUNKS: usize = 4;
 pub fn statustext_text(alert: &Alert, state: AlertState) -> String {
     let text = match alert.summary.first() {
         Some(reason) => match (state, alert.end) {
-            (AlertState::Raised | AlertState::Escalated, _) => format!("radd: {reason}"),
+            _ if state.sounds() => format!("radd: {reason}"),
             (_, Some(end)) => format!("radd: clear {:.0}s: {reason}", end - alert.start),
             _ => format!("radd: open: {reason}"),
         },
         None => {
             let top = top_reason(&alert.reasons).unwrap_or("anomaly");
             let others = alert.reasons.len().saturating_sub(1);
-            let news = matches!(state, AlertState::Raised | AlertState::Escalated);
-            let more = if others > 0 && news {
+            let more = if others > 0 && state.sounds() {
                 format!(" +{others}")
             } else {
                 String::new()
             };
             let phase = alert.phases.first().map_or("", |p| p.name());
             match (state, alert.end) {
-                (AlertState::Raised | AlertState::Escalated, _) => {
-                    format!("radd: ALERT {top}{more} {phase}")
-                }
+                _ if state.sounds() => format!("radd: ALERT {top}{more} {phase}"),
                 (_, Some(end)) => format!("radd: clear {top} {phase} {:.0}s", end - alert.start),
                 _ => format!("radd: open {top} {phase}"),
             }

@@ -1095,9 +1095,11 @@ impl<R: Read> DataFlashReader<R> {
         if !samples.is_empty() {
             // A type's FMTU comes before its first record, so a log that declares units
             // has declared some by its first record of flight data (parameters and the
-            // like may come before any).
-            let flight_data = samples.iter().any(|s| matches!(s, Sample::Value(..)));
-            if flight_data && self.declared == Declared::NotYet && !self.evidence_only {
+            // like may come before any). Decided once: records after that pay nothing.
+            if self.declared == Declared::NotYet
+                && !self.evidence_only
+                && samples.iter().any(|s| matches!(s, Sample::Value(..)))
+            {
                 self.declared = Declared::SaidNone;
                 let ev = self.problem(self.win.offset, NO_UNITS.into());
                 self.pending.push_back(ev);
@@ -1122,7 +1124,7 @@ enum Declared {
 }
 
 /// Said of a log without FMTU records, once, at its first record of flight data.
-pub const NO_UNITS: &str = "the log declares no units (no FMTU records; ArduPilot before \
+const NO_UNITS: &str = "the log declares no units (no FMTU records; ArduPilot before \
      about 2017 wrote none): values are read as stored, so a column whose unit or scale \
      changed since (CTUN's climb rate in cm/s, its throttle out of 1000) is misread, and \
      phases and alerts of this log may be wrong";

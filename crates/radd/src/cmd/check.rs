@@ -32,8 +32,7 @@ pub fn run(args: &CheckArgs, stop: &StopToken) -> anyhow::Result<Outcome> {
             Judgement::Alert(change, _) => Some(change),
         };
         if let Some(change) = change.filter(|c| filter.pass(c.alert(), c.state())) {
-            // An alert is reported when raised, or first when it grows serious enough.
-            raised |= matches!(change.state(), AlertState::Raised | AlertState::Escalated);
+            raised |= change.state().sounds();
             sink.alert(change.alert(), change.state())?;
         }
         sink.end_row()?;

@@ -78,8 +78,7 @@ pub fn run(mut args: WatchArgs, m: &clap::ArgMatches, stop: &StopToken) -> anyho
         if !filter.pass(change.alert(), change.state()) {
             return Ok(());
         }
-        // An alert is reported when raised, or first when it grows serious enough.
-        raised |= matches!(change.state(), AlertState::Raised | AlertState::Escalated);
+        raised |= change.state().sounds();
         let ev = AlertEvent {
             alert: change.alert(),
             state: change.state(),

@@ -7,23 +7,12 @@ use serde_json::Value;
 use crate::common;
 
 /// labels.json: the motor fails at 78.394 s on the log's clock.
-const CRASH: &str = "fixtures/sitl/motor_failure_crash_01.tlog";
+const CRASH: &str = "sitl/motor_failure_crash_01.tlog";
 const MOTOR_FAILS_AT: f64 = 78.394;
 
-/// The alert records of `radd check LOG --format jsonl --alerts-only EXTRA…`, and the exit code.
-fn alerts(log: &str, extra: &[&str]) -> (Vec<Value>, Option<i32>) {
-    let out = crate::radd()
-        .current_dir(common::root())
-        .args(["check", log, "--format", "jsonl", "--alerts-only"])
-        .args(extra)
-        .output()
-        .unwrap();
-    let records = String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    (records, out.status.code())
+/// The alert records of `radd check` on a fixture with `extra`, and the exit code.
+fn alerts(fixture: &str, extra: &[&str]) -> (Vec<Value>, Option<i32>) {
+    crate::support::check_alerts_and_exit(&common::fixtures().join(fixture), extra)
 }
 
 #[test]
@@ -58,7 +47,7 @@ fn a_warning_that_turns_critical_is_reported_when_it_does() {
 
 #[test]
 fn an_alert_that_stays_a_warning_is_not_reported_at_critical() {
-    let log = "fixtures/sitl-frames/f_quad4s_battery_sag_01.tlog";
+    let log = "sitl-frames/f_quad4s_battery_sag_01.tlog";
     let (all, code) = alerts(log, &[]);
     assert_eq!(code, Some(1));
     assert!(all.iter().all(|a| a["severity"] == "warning"), "{all:?}");

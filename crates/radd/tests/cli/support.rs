@@ -174,8 +174,21 @@ pub fn radd_json(args: &[&str], code: i32) -> (Vec<Value>, String) {
 }
 
 /// The alert records `radd check LOG --format jsonl --alerts-only ARGS` writes, each
-/// state of each alert (raised, cleared, open); the run must end as a check does, 0 or 1.
+/// state of each alert (raised, escalated, cleared, open); the run must end as a check
+/// does, 0 or 1.
 pub fn check_alert_records(log: &Path, args: &[&str]) -> Vec<Value> {
+    let (records, code) = check_alerts_and_exit(log, args);
+    assert!(
+        matches!(code, Some(0 | 1)),
+        "check {} {args:?}",
+        log.display()
+    );
+    records
+}
+
+/// The alert records of `radd check LOG --format jsonl --alerts-only ARGS`, and its exit
+/// code.
+pub fn check_alerts_and_exit(log: &Path, args: &[&str]) -> (Vec<Value>, Option<i32>) {
     let out = crate::radd()
         .arg("check")
         .arg(log)
@@ -183,18 +196,20 @@ pub fn check_alert_records(log: &Path, args: &[&str]) -> Vec<Value> {
         .args(args)
         .output()
         .unwrap();
+    let code = out.status.code();
     assert!(
-        matches!(out.status.code(), Some(0 | 1)),
+        code.is_some(),
         "check {} {args:?}: {}",
         log.display(),
         String::from_utf8_lossy(&out.stderr)
     );
-    String::from_utf8(out.stdout)
+    let records = String::from_utf8(out.stdout)
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str::<Value>(l).unwrap_or_else(|e| panic!("{e}: {l}")))
         .filter(|l| l["type"] == "alert")
-        .collect()
+        .collect();
+    (records, code)
 }
 
 /// Alerts among `check --format jsonl` lines.

@@ -274,7 +274,7 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
                 continue;
             }
             out.violations
-                .extend(test_rule(rules, c.rule, x, None, true));
+                .extend(test_rule(rules, c.rule, x, None, true, row.phase));
         }
     }
     for c in &phase.fields {
@@ -291,7 +291,7 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
                     || (c.strict & HI_STRICT != 0 && x == c.hi)));
         if broken {
             out.violations
-                .extend(test_rule(rules, c.rule, x, None, true));
+                .extend(test_rule(rules, c.rule, x, None, true, row.phase));
         }
     }
     for c in &phase.others {
@@ -304,10 +304,7 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
             continue;
         };
         out.violations
-            .extend(test_rule(rules, c.rule, x, request, answered));
-    }
-    for v in &mut out.violations {
-        v.at_once = rules[v.rule].at_once.holds_in(row.phase);
+            .extend(test_rule(rules, c.rule, x, request, answered, row.phase));
     }
     out.not_checked = not_checked;
     out.checked = phase.plain.len() + phase.fields.len() + phase.others.len() - not_checked;
@@ -315,13 +312,15 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
 }
 
 #[cold]
-/// The violation of rule `index` by value `x`, if the rule's condition fails on it.
+/// The violation of rule `index` by value `x` in a row of `phase`, if the rule's
+/// condition fails on it.
 fn test_rule(
     rules: &[Rule],
     index: u32,
     x: f64,
     request: Option<&str>,
     answered: bool,
+    phase: Phase,
 ) -> Option<Violation> {
     let rule = &rules[index as usize];
     let (bound, distance, direction) = rule.condition.test(x)?;
@@ -334,6 +333,7 @@ fn test_rule(
         direction,
         request,
         answered,
+        rule.at_once.holds_in(phase),
     ))
 }
 
@@ -347,6 +347,7 @@ fn violation(
     direction: Direction,
     request: Option<&str>,
     answered: bool,
+    at_once: bool,
 ) -> Violation {
     let subject = match (&rule.subject, request) {
         (Subject::Latency { response, .. }, Some(req)) => {
@@ -395,8 +396,7 @@ fn violation(
         distance,
         direction,
         severity: rule.severity,
-        // Where it holds depends on the row's phase: set by `check`.
-        at_once: false,
+        at_once,
         // Files with control characters in a sentence are refused when read; a rule made
         // in code gets the same protection here, before any terminal sees it.
         sentence: crate::text::sanitize(&sentence),
