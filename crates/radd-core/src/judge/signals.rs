@@ -273,6 +273,7 @@ pub fn feature_field(f: Feature) -> Field {
         }
         Feature::AirspeedChange => Field::Airspeed,
         Feature::MotorSpread => Field::MotorSpread,
+        Feature::MotorTrimShift => Field::MotorTrimShift,
         Feature::Vibration => Field::VibrationX,
         Feature::ClipRate => Field::ClipRate,
         Feature::AccelDisagreement => Field::AccelDisagreement,

@@ -59,6 +59,7 @@ impl Component {
             | F::Servo8
             | F::MotorMax
             | F::MotorSpread
+            | F::MotorTrimShift
             | F::Throttle => Component::Motors,
             F::Roll
             | F::Pitch

@@ -5,6 +5,8 @@
 //! lean limit. The bundled rules judge these; absolute values (PWM, pack voltage,
 //! current) are learnt per vehicle.
 
+use std::collections::VecDeque;
+
 use super::STANDARD_GRAVITY;
 use super::field::Field;
 use super::row::{HOLD_S, Row};
@@ -18,6 +20,7 @@ pub const DERIVED: &[Field] = &[
     Field::GpsOffset,
     Field::MotorMax,
     Field::MotorSpread,
+    Field::MotorTrimShift,
     Field::VoltsPerCell,
     Field::CellSag,
     Field::ClipRate,
@@ -27,7 +30,7 @@ pub const DERIVED: &[Field] = &[
 /// The derived fields that also depend on earlier rows (a fit over the flight, a
 /// counter's increase): a stream that lost rows, or was joined late, gives them other
 /// values for a while than the whole log does.
-pub const FROM_EARLIER_ROWS: &[Field] = &[Field::CellSag, Field::ClipRate];
+pub const FROM_EARLIER_ROWS: &[Field] = &[Field::CellSag, Field::ClipRate, Field::MotorTrimShift];
 
 /// ArduPilot's motor output range in microseconds (MOT_PWM_MIN/MAX defaults): outputs
 /// are shown as a share of it.
@@ -59,6 +62,7 @@ pub struct Deriver {
     /// The pack's cells, taken from the vehicle at this boot's first armed row: before
     /// it, and after a reboot (perhaps on another pack), nothing is per cell.
     cells: Option<u8>,
+    trim: MotorTrim,
 }
 
 /// Seconds of flight the pack's voltage-against-current fit remembers: long enough to
@@ -128,6 +132,235 @@ impl PackFit {
     }
 }
 
+/// Seconds of flight before a row whose motors' level it is not compared with: a
+/// motor that weakens shifts its share within a second, and the shift must not be in
+/// the level it is compared with.
+const TRIM_RECENT_S: f64 = 5.0;
+/// Seconds a shift must hold before it is told.
+const TRIM_HELD_S: f64 = 1.0;
+/// Seconds of healthy flight, before the recent ones, whose mean is the motors' level.
+const TRIM_LEVEL_S: f64 = 30.0;
+/// Seconds of the level needed before the shift is told.
+const TRIM_LEVEL_MIN_S: f64 = 20.0;
+/// Yaw rate squared times seconds (rad²/s) the flight must have turned by before the
+/// motors' spin directions are read from how their outputs follow the yaw rate: two
+/// seconds at 30°/s.
+const TRIM_TURN_NEEDED: f64 = 0.55;
+/// A row shifted past this many times the level's mean shift, and past
+/// [`TRIM_REJECT_MIN_US`], does not enter the level: the level is what the motors give
+/// when healthy, so a motor that stays weak stays shifted against it, and one that
+/// recovers is back at its level rather than shifted against a level that learnt the
+/// fault.
+const TRIM_REJECT_FACTOR: f64 = 4.0;
+/// µs: a row of the simulated frames' healthy motors is within 2 µs of their level at
+/// the median and 19 µs at worst (a stick put over by hand), a real quad's 30 µs at the
+/// median; with the factor, ordinary rows of both enter the level and a simulated
+/// motor's weakness does not.
+const TRIM_REJECT_MIN_US: f64 = 10.0;
+
+/// One flying row's motors: time, the time it stands for, each motor's output less the
+/// mean of all, and the shift told for it, in [`Fixed`] units so that the level's
+/// running sums are exact: the same rows give the same level however the stream came to
+/// them, with no rounding left over from rows long gone.
+#[derive(Debug)]
+struct TrimRow {
+    t: f64,
+    dt: Fixed,
+    deviation: Vec<Fixed>,
+    shift: Option<Fixed>,
+}
+
+/// Millionths of a microsecond (or of a second, for periods): far below what a motor
+/// output or a row time resolves, and a flight's sums stay within an i64.
+type Fixed = i64;
+const FIXED_PER_UNIT: f64 = 1e6;
+
+fn fixed(x: f64) -> Fixed {
+    // `as` saturates; inputs are bounded by the callers (outputs within PWM_SANE_US,
+    // periods under ten seconds).
+    (x * FIXED_PER_UNIT).round() as Fixed
+}
+
+fn unfixed(x: Fixed) -> f64 {
+    x as f64 / FIXED_PER_UNIT
+}
+
+/// An output beyond this (µs) is not a motor's PWM, and its row is not taken in.
+const PWM_SANE_US: f64 = 5000.0;
+
+/// This flight's motors against each other: each motor's output less the mean of all,
+/// and how far that has moved from its level over the flight's earlier half minute,
+/// with the yaw pattern taken out. A yaw turn drives the motors of one spin direction
+/// up and the others down, by as much as a weak motor moves them; nothing else the
+/// autopilot asks of the motors in steady flight does, so what is left is a change in
+/// what the motors give for the same demand: a motor, propeller or ESC losing thrust,
+/// which the others make up for. The spin directions are read from the flight itself
+/// (which outputs rise with the yaw rate), so no table of frames is needed and
+/// remapped outputs are read as they are flown. No bundled rule judges it: how far a
+/// healthy vehicle's motors move is the vehicle's own, and a profile learns it.
+#[derive(Debug, Default)]
+struct MotorTrim {
+    /// Per motor, the sum over the flight of its deviation times the yaw rate.
+    follows_yaw: Vec<f64>,
+    /// The sum of the yaw rate squared times the row period.
+    turned: f64,
+    /// +1 or -1 per motor once read, half of them each way.
+    spin: Option<Vec<f64>>,
+    /// The time of the flight's previous row taken in.
+    last_t: Option<f64>,
+    /// Rows younger than [`TRIM_RECENT_S`].
+    recent: VecDeque<TrimRow>,
+    /// Rows of the level, with the running sums of their time, their deviations and
+    /// the shifts told for them (and how many were told).
+    level: VecDeque<TrimRow>,
+    level_time: Fixed,
+    level_sum: Vec<Fixed>,
+    level_shifts: (Fixed, i64),
+}
+
+impl MotorTrim {
+    /// Takes in one flying row's motor outputs (µs, one per motor) and its yaw rate, and
+    /// returns the largest shift of one motor from its level (µs) that has held for a
+    /// second, once known.
+    fn shift(&mut self, t: f64, outputs: &[f64], yaw_rate: Option<f64>) -> Option<f64> {
+        let n = outputs.len();
+        if self.follows_yaw.len() != n {
+            *self = MotorTrim {
+                follows_yaw: vec![0.0; n],
+                level_sum: vec![0; n],
+                ..MotorTrim::default()
+            };
+        }
+        if outputs.iter().any(|o| !(*o > 0.0 && *o < PWM_SANE_US)) {
+            return None;
+        }
+        // The time a row stands for is measured from the flight's own previous row (the
+        // first stands for none), so that the level is the same however the stream
+        // came to the flight.
+        let dt = self
+            .last_t
+            .map(|t0| t - t0)
+            .filter(|dt| *dt > 0.0 && *dt < 10.0)
+            .unwrap_or(0.0);
+        self.last_t = Some(t);
+        let mean = outputs.iter().sum::<f64>() / n as f64;
+        let deviation: Vec<Fixed> = outputs.iter().map(|o| fixed(o - mean)).collect();
+        if let (None, Some(r)) = (&self.spin, yaw_rate) {
+            self.read_spin(&deviation, r, dt);
+        }
+        self.settle(t);
+        let shift = self.against_level(&deviation).map(fixed);
+        self.recent.push_back(TrimRow {
+            t,
+            dt: fixed(dt),
+            deviation,
+            shift,
+        });
+        self.held(t)
+    }
+
+    /// The smallest shift over the last [`TRIM_HELD_S`], this row's included: `None`
+    /// unless every row of that second has one and a row that old is known. A
+    /// manoeuvre's torque moves the motors for a row or two (a stick put over by hand,
+    /// a yaw turn begun); a motor that lost thrust moves them for as long as it is weak.
+    fn held(&self, t: f64) -> Option<f64> {
+        let mut smallest = Fixed::MAX;
+        let mut reaches_back = false;
+        // Back to the first row at least that old: at under a row a second, the row
+        // before this one.
+        for r in self.recent.iter().rev() {
+            smallest = smallest.min(r.shift?);
+            if fixed(t - r.t) >= fixed(TRIM_HELD_S) {
+                reaches_back = true;
+                break;
+            }
+        }
+        reaches_back.then(|| unfixed(smallest))
+    }
+
+    fn read_spin(&mut self, deviation: &[Fixed], yaw_rate: f64, dt: f64) {
+        for (f, d) in self.follows_yaw.iter_mut().zip(deviation) {
+            *f += unfixed(*d) * yaw_rate;
+        }
+        self.turned += yaw_rate * yaw_rate * dt;
+        if self.turned >= TRIM_TURN_NEEDED {
+            let spin: Vec<f64> = self.follows_yaw.iter().map(|f| f.signum()).collect();
+            // Yaw is balanced by as many motors spinning one way as the other; a split
+            // that is not even was read from noise, and reading goes on.
+            if spin.iter().sum::<f64>() == 0.0 && spin.iter().all(|s| *s != 0.0) {
+                self.spin = Some(spin);
+            }
+        }
+    }
+
+    /// Moves the rows that are no longer recent into the level, as far as they are
+    /// healthy, and keeps the level to the last half minute of healthy flight: while
+    /// rows are kept out, the level stays what the motors last gave healthy.
+    fn settle(&mut self, t: f64) {
+        while self
+            .recent
+            .front()
+            .is_some_and(|r| fixed(t - r.t) >= fixed(TRIM_RECENT_S))
+        {
+            let Some(row) = self.recent.pop_front() else {
+                break;
+            };
+            let (sum, told) = self.level_shifts;
+            let mean_shift = unfixed(sum) / told.max(1) as f64;
+            let ordinary = TRIM_REJECT_MIN_US.max(TRIM_REJECT_FACTOR * mean_shift);
+            if row.shift.is_some_and(|s| unfixed(s) > ordinary) {
+                continue;
+            }
+            self.add_to_level(row, 1);
+            while let Some(front) = self.level.front() {
+                if self.level_time - front.dt < fixed(TRIM_LEVEL_S) {
+                    break;
+                }
+                if let Some(old) = self.level.pop_front() {
+                    self.add_to_level(old, -1);
+                }
+            }
+        }
+    }
+
+    /// Adds a row's sums to the level's (`sign` 1, and the row is kept) or takes them
+    /// out (`sign` -1, the row already popped).
+    fn add_to_level(&mut self, row: TrimRow, sign: i64) {
+        self.level_time += sign * row.dt;
+        for (s, d) in self.level_sum.iter_mut().zip(&row.deviation) {
+            *s += sign * d;
+        }
+        if let Some(shift) = row.shift {
+            let (sum, told) = self.level_shifts;
+            self.level_shifts = (sum + sign * shift, told + sign);
+        }
+        if sign > 0 {
+            self.level.push_back(row);
+        }
+    }
+
+    /// The largest shift of one motor's deviation from its level, the yaw pattern taken
+    /// out: `None` until the spin directions and enough of a level are known.
+    fn against_level(&self, deviation: &[Fixed]) -> Option<f64> {
+        let spin = self.spin.as_ref()?;
+        if self.level_time < fixed(TRIM_LEVEL_MIN_S) {
+            return None;
+        }
+        let rows = self.level.len() as f64;
+        let moved: Vec<f64> = deviation
+            .iter()
+            .zip(&self.level_sum)
+            .map(|(d, s)| unfixed(*d) - unfixed(*s) / rows)
+            .collect();
+        let yaw = moved.iter().zip(spin).map(|(m, s)| m * s).sum::<f64>() / spin.len() as f64;
+        moved
+            .iter()
+            .zip(spin)
+            .map(|(m, s)| (m - yaw * s).abs())
+            .reduce(f64::max)
+    }
+}
+
 impl Deriver {
     /// A break in the stream (a gap): counters read before it are not compared with
     /// counters after it. The pack is the same one.
@@ -178,13 +411,23 @@ impl Deriver {
                 set(row, Field::MotorSpread, max - min);
             }
         }
+        let flying = row.armed == Some(true) && row.get(Field::Landed) == Some(0.0);
+        match motor_servos.and_then(|s| motor_outputs(row, s)) {
+            Some(outputs) if flying => {
+                let yaw_rate = row.get(Field::YawSpeed);
+                if let Some(us) = self.trim.shift(row.t, &outputs, yaw_rate) {
+                    set(row, Field::MotorTrimShift, us / PWM_RANGE_US * 100.0);
+                }
+            }
+            _ if !flying => self.trim = MotorTrim::default(),
+            _ => {}
+        }
         if row.armed == Some(true) && self.cells.is_none() {
             self.cells = cells.filter(|c| *c > 0);
         }
         if let (Some(v), Some(c)) = (row.get(Field::BatteryVoltage), self.cells) {
             let per_cell = v / f64::from(c);
             set(row, Field::VoltsPerCell, per_cell);
-            let flying = row.armed == Some(true) && row.get(Field::Landed) == Some(0.0);
             match (flying, row.get(Field::BatteryCurrent)) {
                 (true, Some(i)) if i >= 0.0 => {
                     let sag = self.pack.expected(i).map(|e| e - per_cell);
@@ -318,19 +561,27 @@ fn ned_to_body_plane(v: [f64; 3], roll: f64, pitch: f64, yaw: f64) -> [f64; 2] {
     [x, y]
 }
 
-/// Lowest and highest output of the motors, as a share of their range; `None` unless at
-/// least two motors report, every one of them driven (an output at 0 is not).
-fn motor_range(row: &Row, servos: &[usize]) -> Option<(f64, f64)> {
+/// The motors' outputs, µs; `None` unless at least two motors report, every one of
+/// them driven (an output at 0 is not).
+fn motor_outputs(row: &Row, servos: &[usize]) -> Option<Vec<f64>> {
     if servos.len() < 2 {
         return None;
     }
-    let mut range = (f64::MAX, f64::MIN);
-    for &i in servos {
-        let us = row.get(*Field::SERVOS.get(i)?).filter(|v| *v > 0.0)?;
-        let share = (us - PWM_MIN_US) / PWM_RANGE_US * 100.0;
-        range = (range.0.min(share), range.1.max(share));
-    }
-    Some(range)
+    servos
+        .iter()
+        .map(|&i| row.get(*Field::SERVOS.get(i)?).filter(|v| *v > 0.0))
+        .collect()
+}
+
+/// Lowest and highest output of the motors, as a share of their range.
+fn motor_range(row: &Row, servos: &[usize]) -> Option<(f64, f64)> {
+    let share = |us: f64| (us - PWM_MIN_US) / PWM_RANGE_US * 100.0;
+    motor_outputs(row, servos)?
+        .into_iter()
+        .fold(None, |range, us| {
+            let (lo, hi) = range.unwrap_or((f64::MAX, f64::MIN));
+            Some((lo.min(share(us)), hi.max(share(us))))
+        })
 }
 
 /// Distance on the ground between two WGS-84 points, metres (equirectangular: exact
@@ -448,6 +699,80 @@ mod tests {
             None,
             "an output at 0 is not driven"
         );
+    }
+
+    /// A flying quad's row at `t`: motors spinning +1, +1, -1, -1, a yaw demand that
+    /// follows the yaw rate, and `extra` µs on each motor besides.
+    fn quad_in_flight(t: f64, yaw_rate: f64, extra: [f64; 4]) -> Row {
+        const SPIN: [f64; 4] = [1.0, 1.0, -1.0, -1.0];
+        let mut values = vec![(Field::Landed, 0.0), (Field::YawSpeed, yaw_rate)];
+        for (i, f) in Field::SERVOS[..4].iter().enumerate() {
+            values.push((*f, 1500.0 + 80.0 * yaw_rate * SPIN[i] + extra[i]));
+        }
+        row(t, &values)
+    }
+
+    fn trim_shift(d: &mut Deriver, r: &mut Row) -> Option<f64> {
+        d.derive(r, Some(&[0, 1, 2, 3]), None, None);
+        r.get(Field::MotorTrimShift)
+    }
+
+    #[test]
+    fn a_motor_that_weakens_shifts_against_its_level_and_yaw_turns_do_not() {
+        let mut d = Deriver::default();
+        let turning = |t: f64| 0.6 * (t / 3.0).sin();
+        // Turning teaches the spin directions, and 20 s of flight before the last 5 the
+        // level; nothing is told before.
+        for k in 0..120 {
+            let t = f64::from(k) * 0.2;
+            let told = trim_shift(&mut d, &mut quad_in_flight(t, turning(t), [0.0; 4]));
+            assert_eq!(told, None, "at {t} s, before a level is known");
+        }
+        for k in 120..150 {
+            let t = f64::from(k) * 0.2;
+            trim_shift(&mut d, &mut quad_in_flight(t, turning(t), [0.0; 4]));
+        }
+        let mut healthy_turns = 0.0f64;
+        for k in 150..300 {
+            let t = f64::from(k) * 0.2;
+            let shift = trim_shift(&mut d, &mut quad_in_flight(t, turning(t), [0.0; 4]));
+            healthy_turns = healthy_turns.max(shift.expect("the level is known"));
+        }
+        assert!(
+            healthy_turns < 0.01,
+            "yaw turns moved the trim {healthy_turns} %"
+        );
+        // A stick put over moves the motors for a row: not told.
+        let jab = trim_shift(
+            &mut d,
+            &mut quad_in_flight(60.0, turning(60.0), [0.0, 0.0, 40.0, -40.0]),
+        );
+        assert!(jab.is_some_and(|s| s < 0.01), "a one-row jab: {jab:?}");
+        // Motor 1 loses thrust: the autopilot drives it 60 µs harder, and the motor
+        // diagonally across (the same spin direction) 60 µs softer, turning or not. It
+        // is told once it has held for a second, and for as long as it lasts.
+        let weak = [60.0, -60.0, 0.0, 0.0];
+        for k in 301..450 {
+            let t = f64::from(k) * 0.2;
+            let shift = trim_shift(&mut d, &mut quad_in_flight(t, turning(t), weak));
+            let shift = shift.expect("still known");
+            if k > 305 {
+                assert!((shift - 6.0).abs() < 0.01, "at {t} s: {shift} %");
+            } else {
+                assert!(shift < 5.0, "at {t} s, before a second of it: {shift} %");
+            }
+        }
+        // Half a minute on, the level has not learnt the weak motor: once it recovers,
+        // it is back at its level at once.
+        let mut r = quad_in_flight(90.0, turning(90.0), [0.0; 4]);
+        let recovered = trim_shift(&mut d, &mut r).expect("known");
+        assert!(recovered < 0.01, "recovered: {recovered} %");
+        // A landing ends the flight: the next one learns its own level.
+        let mut landed = quad_in_flight(91.0, 0.0, [0.0; 4]);
+        landed.set(Field::Landed, 1.0);
+        assert_eq!(trim_shift(&mut d, &mut landed), None);
+        let again = trim_shift(&mut d, &mut quad_in_flight(92.0, 0.3, weak));
+        assert_eq!(again, None, "a new flight has no level yet");
     }
 
     #[test]

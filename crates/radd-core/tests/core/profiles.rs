@@ -211,37 +211,33 @@ fn rfc3339_is_utc_to_the_second() {
     );
 }
 
-/// A hexa's profile learnt on its two AUTO missions, through the engine `radd check`
-/// runs: its motor failure and its barometer failure are alerted at least as fast as the
-/// defaults do (and within 3 s), and its held-out hand-flown GUIDED/LOITER flight — a
-/// phase the missions never flew, which the profile's model does not judge — stays quiet.
-#[test]
-fn a_hexa_profile_catches_its_faults_and_keeps_its_held_out_flight_quiet() {
-    use radd_core::eval::{self, FlightKind};
+/// `frame`'s flights of `fixtures/frames.toml` other than `learnt_from`, judged by the
+/// defaults and by a profile learnt from `learnt_from`, saved and loaded as `radd check
+/// --profile` does: the evaluations of both, flight by flight.
+fn judged_by_defaults_and_profile(
+    frame: &str,
+    learnt_from: &[&str],
+    judged: usize,
+) -> (radd_core::eval::Report, radd_core::eval::Report, Profile) {
+    use radd_core::eval;
     use radd_core::judge::engine::{EngineConfig, judge_file};
 
-    let p = learnt(
-        &[
-            "fixtures/sitl-frames/f_hexa_normal_01.tlog",
-            "fixtures/sitl-frames/f_hexa_normal_02.tlog",
-        ],
-        "hexa.json",
-    );
-    assert!(
-        !p.model
-            .phases
-            .contains(&radd_core::telemetry::Phase::Manual)
-    );
+    let logs: Vec<String> = learnt_from
+        .iter()
+        .map(|f| format!("fixtures/sitl-frames/f_{frame}_{f}.tlog"))
+        .collect();
+    let logs: Vec<&str> = logs.iter().map(String::as_str).collect();
+    let p = learnt(&logs, &format!("{frame}.json"));
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("hexa.json");
+    let path = dir.path().join(format!("{frame}.json"));
     p.save(&path).unwrap();
     let manifest = common::root().join("fixtures/frames.toml");
     let (mut m, base) = eval::load_manifest(&manifest).unwrap();
     m.flights.retain(|f| {
         let name = f.file.display().to_string();
-        name.contains("f_hexa_") && !name.contains("normal_01") && !name.contains("normal_02")
+        name.contains(&format!("f_{frame}_")) && !logs.iter().any(|l| l.ends_with(&name))
     });
-    assert_eq!(m.flights.len(), 3, "normal_03 and the two faults");
+    assert_eq!(m.flights.len(), judged, "{frame}: the flights judged");
     let judge = |cfg: &EngineConfig| {
         eval::evaluate(&m, &base, cfg.window, 1.0, &[], |f| {
             judge_file(f, cfg, 1.0, |_| {})
@@ -253,6 +249,24 @@ fn a_hexa_profile_catches_its_faults_and_keeps_its_held_out_flight_quiet() {
         profile: Some(path),
         ..EngineConfig::default()
     });
+    (defaults, profiled, p)
+}
+
+/// A hexa's profile learnt on its two AUTO missions, through the engine `radd check`
+/// runs: its motor failure and its barometer failure are alerted at least as fast as the
+/// defaults do (and within 3 s), and its held-out hand-flown GUIDED/LOITER flight — a
+/// phase the missions never flew, which the profile's model does not judge — stays quiet.
+#[test]
+fn a_hexa_profile_catches_its_faults_and_keeps_its_held_out_flight_quiet() {
+    use radd_core::eval::FlightKind;
+
+    let (defaults, profiled, p) =
+        judged_by_defaults_and_profile("hexa", &["normal_01", "normal_02"], 3);
+    assert!(
+        !p.model
+            .phases
+            .contains(&radd_core::telemetry::Phase::Manual)
+    );
     for (d, f) in defaults.flights.iter().zip(&profiled.flights) {
         let name = f.file.display().to_string();
         let (full, by_defaults) = (&f.scores[0].1, &d.scores[0].1);
@@ -265,6 +279,34 @@ fn a_hexa_profile_catches_its_faults_and_keeps_its_held_out_flight_quiet() {
                     "{name}: {t} s, defaults {t0:?}"
                 );
             }
+        }
+    }
+}
+
+/// The octa's motor at 60 % thrust, which its seven others make up for: the defaults
+/// never see it, a profile learnt from its one normal flight does within 3 s (the
+/// motors' balance moves against its level), and stays quiet on its other normal flight
+/// and, once the motor recovers, on the rest of the fault flight.
+#[test]
+fn an_octa_profile_catches_its_weak_motor_and_keeps_its_held_out_flight_quiet() {
+    use radd_core::eval::FlightKind;
+
+    let (defaults, profiled, p) = judged_by_defaults_and_profile("octa", &["normal_01"], 2);
+    assert!(
+        p.model
+            .features
+            .contains(&radd_core::judge::ensemble::features::Feature::MotorTrimShift),
+        "{:?}",
+        p.model.features
+    );
+    for (d, f) in defaults.flights.iter().zip(&profiled.flights) {
+        let name = f.file.display().to_string();
+        let (full, by_defaults) = (&f.scores[0].1, &d.scores[0].1);
+        assert_eq!(full.false_alarms, 0, "{name}: alerts outside a fault");
+        if f.kind == FlightKind::Fault {
+            assert_eq!(by_defaults.time_to_alert, [None], "{name}: the defaults");
+            let t = full.time_to_alert[0].unwrap_or_else(|| panic!("{name}: never alerted"));
+            assert!(t <= 3.0, "{name}: {t} s");
         }
     }
 }

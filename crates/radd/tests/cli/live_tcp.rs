@@ -100,6 +100,17 @@ fn without_recv(mut v: Value) -> Value {
     v
 }
 
+/// `row` less the derived values worked out from the flight's earlier rows, which a
+/// stream that lost rows in a gap has seen fewer of.
+fn without_earlier_rows(mut row: Value) -> Value {
+    if let Some(values) = row["values"].as_object_mut() {
+        for f in radd_core::telemetry::derived::FROM_EARLIER_ROWS {
+            values.remove(f.name());
+        }
+    }
+    row
+}
+
 fn received(path: &Path) -> Vec<Value> {
     std::fs::read_to_string(path)
         .unwrap_or_default()
@@ -299,8 +310,8 @@ fn a_killed_server_is_reconnected_and_the_gap_marked() {
     assert!(after.len() >= 70, "only {} rows after the gap", after.len());
     for l in after {
         assert_eq!(
-            l,
-            at(l["t"].as_f64().unwrap()),
+            without_earlier_rows(l.clone()),
+            without_earlier_rows(at(l["t"].as_f64().unwrap()).clone()),
             "row t={} after the gap differs",
             l["t"]
         );

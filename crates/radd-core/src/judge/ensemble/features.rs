@@ -43,6 +43,7 @@ features! {
     YawSpeed = "yawspeed", "rad/s", "yaw rate";
     AirspeedChange = "airspeedchange", "m/s", "airspeed minus the previous row's (0 on the first row)";
     MotorSpread = "motor_spread", "us", "highest minus lowest motor output (SERVO_OUTPUT_RAW): one motor working harder than the others";
+    MotorTrimShift = "motor_trim_shift", "%", "how far one motor's output has moved against the others from its level earlier in the flight, yaw turns taken out (0 until that level is known): a motor losing thrust";
     Vibration = "vibration", "m/s/s", "vibration level, length of the x/y/z vector (VIBRATION)";
     ClipRate = "clip_rate", "count", "accelerometer clip events since the previous row, all IMUs";
     AccelDisagreement = "accel_disagreement", "m/s/s", "largest difference between the acceleration vectors of two IMUs";
@@ -109,6 +110,7 @@ pub const PAPER: &[Feature] = &[
 /// where the mission goes.
 pub const EXTENDED: &[Feature] = &[
     Feature::MotorSpread,
+    Feature::MotorTrimShift,
     Feature::Vibration,
     Feature::ClipRate,
     Feature::AccelDisagreement,
@@ -259,6 +261,13 @@ impl FeatureState {
                 let min = active.iter().copied().fold(f64::MAX, f64::min);
                 max - min
             }
+            Feature::MotorTrimShift => match row.get(Field::MotorTrimShift) {
+                Some(shift) => shift,
+                // The shift needs half a minute of this flight's motors; before that,
+                // and on the ground, nothing has moved from a level yet.
+                None if row.get(Field::MotorSpread).is_some() || row.armed == Some(false) => 0.0,
+                None => return Err(Unavailable::FewMotors),
+            },
             Feature::Vibration => {
                 let x = need(row, Field::VibrationX)?;
                 let y = need(row, Field::VibrationY)?;
