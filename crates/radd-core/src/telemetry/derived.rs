@@ -187,6 +187,11 @@ fn unfixed(x: Fixed) -> f64 {
 
 /// An output beyond this (µs) is not a motor's PWM, and its row is not taken in.
 const PWM_SANE_US: f64 = 5000.0;
+/// Rows the recent ones and the level each hold at most. Their times bound them in a
+/// stream whose clock moves on (at 1 000 rows a second, the fastest rate radd takes,
+/// the level holds 30 000); this bounds them, and keeps the level's sums well within an
+/// i64, in one whose clock does not.
+const TRIM_MAX_ROWS: usize = 30_000;
 
 /// This flight's motors against each other: each motor's output less the mean of all,
 /// and how far that has moved from its level over the flight's earlier half minute,
@@ -256,6 +261,9 @@ impl MotorTrim {
             deviation,
             shift,
         });
+        if self.recent.len() > TRIM_MAX_ROWS {
+            self.recent.pop_front();
+        }
         self.held(t)
     }
 
@@ -313,7 +321,9 @@ impl MotorTrim {
             }
             self.add_to_level(row, 1);
             while let Some(front) = self.level.front() {
-                if self.level_time - front.dt < fixed(TRIM_LEVEL_S) {
+                if self.level_time - front.dt < fixed(TRIM_LEVEL_S)
+                    && self.level.len() <= TRIM_MAX_ROWS
+                {
                     break;
                 }
                 if let Some(old) = self.level.pop_front() {
@@ -773,6 +783,19 @@ mod tests {
         assert_eq!(trim_shift(&mut d, &mut landed), None);
         let again = trim_shift(&mut d, &mut quad_in_flight(92.0, 0.3, weak));
         assert_eq!(again, None, "a new flight has no level yet");
+    }
+
+    #[test]
+    fn a_clock_that_stands_still_or_runs_back_does_not_grow_the_motors_memory() {
+        let mut trim = MotorTrim::default();
+        for k in 0..TRIM_MAX_ROWS + 10 {
+            let t = if k % 2 == 0 { 5.0 } else { 4.0 };
+            trim.shift(t, &[1500.0, 1500.0, 1600.0, 1400.0], Some(0.5));
+        }
+        assert!(trim.recent.len() <= TRIM_MAX_ROWS);
+        assert!(trim.level.len() <= TRIM_MAX_ROWS);
+        // Outputs that are no PWM are not taken in.
+        assert_eq!(trim.shift(6.0, &[1500.0, f64::MAX], Some(0.5)), None);
     }
 
     #[test]
