@@ -124,6 +124,7 @@ fn judge(row: Row) -> Judged {
             votes,
             ensemble_anomalous: ens,
             not_scored: None,
+            most_unusual: None,
             pace: Pace::EveryRow,
         },
         row,

@@ -1488,6 +1488,7 @@ mod tests {
                 votes: Vec::new(),
                 ensemble_anomalous: matches!(cell, Cell::EnsembleAnomaly | Cell::Both),
                 not_scored: None,
+                most_unusual: None,
                 pace: Pace::EveryRow,
             },
         }

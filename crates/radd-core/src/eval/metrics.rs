@@ -395,6 +395,7 @@ mod tests {
                 votes: vec![],
                 ensemble_anomalous: anomalous,
                 not_scored: None,
+                most_unusual: None,
                 pace: Pace::EveryRow,
             },
         }

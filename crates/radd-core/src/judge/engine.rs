@@ -368,6 +368,10 @@ fn decision_of(check: &RowCheck, learnt: LearntCheck, verdict: &Verdict, pace: P
         votes: verdict.votes.iter().map(matrix::Vote::from).collect(),
         ensemble_anomalous: scored && verdict.anomalous,
         not_scored: verdict.not_scored.clone(),
+        most_unusual: verdict
+            .top_feature
+            .filter(|_| scored)
+            .map(|(feature, sigma)| matrix::MostUnusual { feature, sigma }),
         pace,
     }
 }

@@ -59,6 +59,7 @@ impl Decision {
             votes: Vec::new(),
             ensemble_anomalous: false,
             not_scored: None,
+            most_unusual: None,
             pace: Pace::EveryRow,
         }
     }
@@ -102,6 +103,15 @@ impl From<&crate::judge::ensemble::Vote> for Vote {
     }
 }
 
+/// The feature of a scored row farthest from the rows the model was trained on, in
+/// their standard deviations (a model that standardises its features): what an
+/// ensemble's alert names, since the votes alone say only that something is unusual.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MostUnusual {
+    pub feature: &'static str,
+    pub sigma: f64,
+}
+
 /// Everything that was decided about one row, with its reasons.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Decision {
@@ -114,6 +124,8 @@ pub struct Decision {
     pub ensemble_anomalous: bool,
     /// Why the ensemble could not score the row (a missing or non-finite feature).
     pub not_scored: Option<String>,
+    /// Of a row the ensemble scored, the feature farthest from its training rows.
+    pub most_unusual: Option<MostUnusual>,
     /// When the learnt evidence was judged ([`Pace`]). Not in the JSON.
     #[serde(skip)]
     pub pace: Pace,

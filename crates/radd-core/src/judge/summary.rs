@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::matrix::{Judged, Violation};
+use super::matrix::{Judged, MostUnusual, Violation};
 use super::rules::fmt_value;
 use super::severity::Severity;
 use crate::telemetry::field::Field;
@@ -197,7 +197,10 @@ pub fn findings(j: &Judged) -> Vec<Finding> {
             // something did.
             excess: models.len() as f64 / d.votes.len().max(1) as f64 * 0.01,
             text: format!(
-                "unusual flight data ({} of {} models: {})",
+                "unusual flight data{} ({} of {} models: {})",
+                d.most_unusual
+                    .map(|m| most_unusual(m, &j.row))
+                    .unwrap_or_default(),
                 models.len(),
                 d.votes.len(),
                 models.join(", ")
@@ -205,6 +208,16 @@ pub fn findings(j: &Judged) -> Vec<Finding> {
         });
     }
     out
+}
+
+/// ", most of all motor trim shift 6.7 %": the feature the ensemble found farthest
+/// from its training rows, with the row's value where a field of that name holds it.
+fn most_unusual(m: MostUnusual, row: &Row) -> String {
+    let name = m.feature.replace('_', " ");
+    match Field::from_name(m.feature).and_then(|f| Some((f, row.get(f)?))) {
+        Some((f, v)) => format!(", most of all {name} {}", with_unit(v, f.info().unit)),
+        None => format!(", most of all {name}"),
+    }
 }
 
 fn finding_of(v: &Violation, row: &Row) -> Finding {

@@ -22,7 +22,11 @@ struct Told {
 }
 
 fn first_alert(file: &str, quad_rules: bool) -> Told {
-    let cfg = if quad_rules {
+    first_alert_judged_by(file, &quad_or_default(quad_rules))
+}
+
+fn quad_or_default(quad_rules: bool) -> EngineConfig {
+    if quad_rules {
         EngineConfig {
             rules: vec![
                 root().join("rules/copter.toml"),
@@ -33,9 +37,12 @@ fn first_alert(file: &str, quad_rules: bool) -> Told {
         }
     } else {
         EngineConfig::default()
-    };
+    }
+}
+
+fn first_alert_judged_by(file: &str, cfg: &EngineConfig) -> Told {
     let path: PathBuf = root().join("fixtures").join(file);
-    let rows = judge_file(&path, &cfg, DEFAULT_RATE_HZ, |_| {}).expect("judged");
+    let rows = judge_file(&path, cfg, DEFAULT_RATE_HZ, |_| {}).expect("judged");
     let mut w = Window::new(WindowConfig {
         length: window::default_rows_at(DEFAULT_RATE_HZ),
         ..window::default_window()
@@ -179,8 +186,42 @@ fn strong_wind_names_the_shaking_and_the_ensemble() {
         Severity::Warning,
         &[
             "vibration y 0.7 m/s/s above 0.6 m/s/s",
-            "unusual flight data (4 of 5 models: k-means, DBSCAN, OPTICS, OCSVM)",
+            "unusual flight data, most of all vibration (4 of 5 models: k-means, DBSCAN, OPTICS, OCSVM)",
         ],
+    );
+}
+
+/// The octa's weak motor, which only a profile learnt from its own normal flight sees:
+/// the ensemble's alert names what it found most unusual, the motors' balance.
+#[test]
+fn an_octas_profile_names_the_motors_balance() {
+    use radd_core::judge::profile;
+    use radd_core::stream::read_flight;
+
+    let normal = read_flight(&root().join("fixtures/sitl-frames/f_octa_normal_01.tlog")).unwrap();
+    let p = profile::learn(
+        &[normal],
+        "octa.json",
+        "test",
+        "2026-01-01T00:00:00Z".into(),
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("octa.json");
+    p.save(&path).unwrap();
+    let cfg = EngineConfig {
+        profile: Some(path),
+        ..EngineConfig::default()
+    };
+    let first = first_alert_judged_by("sitl-frames/f_octa_actuator_degraded_01.tlog", &cfg);
+    assert_eq!(
+        told(&first.raised),
+        (
+            Severity::Warning,
+            vec![
+                "unusual flight data, most of all motor trim shift 6 % (5 of 5 models: k-means, DBSCAN, OPTICS, LOF, OCSVM)"
+            ]
+        )
     );
 }
 

@@ -33,6 +33,7 @@ fn every_row_arrives_judged_in_order_then_the_end() {
                 votes: vec![],
                 ensemble_anomalous: false,
                 not_scored: None,
+                most_unusual: None,
                 pace: Pace::EveryRow,
             },
             row,

@@ -77,6 +77,7 @@ fn decide(row: Row, cell: Cell) -> Judged {
             votes: if judged { votes(nvotes) } else { vec![] },
             ensemble_anomalous: matches!(cell, Cell::EnsembleAnomaly | Cell::Both),
             not_scored: (!judged).then(|| "roll is missing".into()),
+            most_unusual: None,
             pace: Pace::EveryRow,
         },
         row,

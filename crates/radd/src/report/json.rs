@@ -71,6 +71,7 @@ fn row_entries<S: Serializer>(
     m.serialize_entry("latencies", &Each(&row.latencies, LatencyKeys))?;
     m.serialize_entry("mode", &row.mode)?;
     if let Some(d) = d {
+        m.serialize_entry("most_unusual", &d.most_unusual)?;
         m.serialize_entry("not_scored", &d.not_scored)?;
     }
     m.serialize_entry("phase", row.phase.name())?;
