@@ -1,7 +1,7 @@
 //! How the screen writes values, shared by the state (search matches what is shown) and
 //! the drawing.
 
-use radd_core::judge::matrix::Cell;
+use radd_core::judge::matrix::{Cell, MostUnusual};
 use radd_core::telemetry::Phase;
 
 /// Vehicle time as `m:ss.s` (minutes keep counting past an hour).
@@ -74,6 +74,12 @@ pub fn pad(text: &str, w: u16, right: bool) -> String {
     } else {
         format!("{}{}", text, " ".repeat(w - n))
     }
+}
+
+/// "motor trim shift +9.6σ": the feature the ensemble found farthest from its training
+/// rows, in their standard deviations.
+pub fn most_unusual(m: MostUnusual) -> String {
+    format!("{} {:+.1}σ", m.feature.replace('_', " "), m.sigma)
 }
 
 /// A number in at most a few significant digits, whatever its magnitude.

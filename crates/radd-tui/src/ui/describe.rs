@@ -14,7 +14,7 @@ use radd_core::text::sanitize;
 
 use super::details::{row_head, severity_name, wrap};
 use crate::app::App;
-use crate::format::{fmt_t, short};
+use crate::format::{fmt_t, most_unusual, short};
 use crate::theme::Theme;
 
 /// How far either side of the row the describe view looks for autopilot messages.
@@ -186,6 +186,12 @@ pub(super) fn describe_lines(app: &App, theme: &Theme, width: u16) -> Vec<Line<'
                     } else {
                         Span::styled("normal", dim)
                     },
+                ]));
+            }
+            if let Some(m) = d.most_unusual {
+                out.push(Line::from(vec![
+                    Span::styled("  most unusual ", dim),
+                    Span::styled(most_unusual(m), base),
                 ]));
             }
         }

@@ -11,7 +11,7 @@ use radd_core::judge::matrix::{Cell, Judged};
 use radd_core::text::sanitize;
 
 use crate::app::App;
-use crate::format::{fmt_t, short, symbol};
+use crate::format::{fmt_t, most_unusual, short, symbol};
 use crate::theme::Theme;
 
 pub(super) fn severity_name(s: u8) -> &'static str {
@@ -228,6 +228,12 @@ fn lines(app: &App, theme: &Theme, width: u16, wide: bool) -> Vec<Line<'static>>
                         } else {
                             Span::styled("normal", dim)
                         },
+                    ]));
+                }
+                if let Some(m) = d.most_unusual {
+                    vote_lines.push(Line::from(vec![
+                        Span::styled("  most unusual ", dim),
+                        Span::styled(most_unusual(m), base),
                     ]));
                 }
             } else {

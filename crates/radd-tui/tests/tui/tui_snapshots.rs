@@ -7,7 +7,7 @@
 
 use crate::common;
 
-use radd_core::judge::matrix::{Cell, Decision, Judged, Pace, Violation, Vote};
+use radd_core::judge::matrix::{Cell, Decision, Judged, MostUnusual, Pace, Violation, Vote};
 use radd_core::judge::severity::Severity;
 use radd_core::judge::window::WindowConfig;
 use radd_core::telemetry::{Field, Phase, Row, TextEvent};
@@ -77,7 +77,12 @@ fn decide(row: Row, cell: Cell) -> Judged {
             votes: if judged { votes(nvotes) } else { vec![] },
             ensemble_anomalous: matches!(cell, Cell::EnsembleAnomaly | Cell::Both),
             not_scored: (!judged).then(|| "roll is missing".into()),
-            most_unusual: None,
+            most_unusual: matches!(cell, Cell::EnsembleAnomaly | Cell::Both).then_some(
+                MostUnusual {
+                    feature: "roll_error",
+                    sigma: 11.2,
+                },
+            ),
             pace: Pace::EveryRow,
         },
         row,
