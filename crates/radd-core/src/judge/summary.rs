@@ -60,6 +60,7 @@ impl Component {
             | F::MotorMax
             | F::MotorSpread
             | F::MotorTrimShift
+            | F::MotorTrimMotor
             | F::Throttle => Component::Motors,
             F::Roll
             | F::Pitch
@@ -215,8 +216,20 @@ pub fn findings(j: &Judged) -> Vec<Finding> {
 fn most_unusual(m: MostUnusual, row: &Row) -> String {
     let name = m.feature.replace('_', " ");
     match Field::from_name(m.feature).and_then(|f| Some((f, row.get(f)?))) {
+        Some((Field::MotorTrimShift, v)) => format!(", most of all {}", trim_phrase(v, row)),
         Some((f, v)) => format!(", most of all {name} {}", with_unit(v, f.info().unit)),
         None => format!(", most of all {name}"),
+    }
+}
+
+/// "motor 5 driven harder (the motors 6 % off their level)": the motors' balance moved
+/// from earlier in the flight, `shift` in % of the output range, naming the motor driven
+/// furthest up where the row knows it.
+fn trim_phrase(shift: f64, row: &Row) -> String {
+    let off = format!("the motors {} off their level", with_unit(shift, "%"));
+    match row.get(Field::MotorTrimMotor) {
+        Some(n) => format!("motor {n:.0} driven harder ({off})"),
+        None => off,
     }
 }
 
@@ -315,6 +328,11 @@ fn phrase(f: Field, v: &Violation, row: &Row) -> String {
         Field::MotorMax | Field::MotorSpread | Field::Throttle => {
             motor_phrase(row).unwrap_or_else(|| plain_violation(v, Some(f)))
         }
+        Field::MotorTrimShift => format!(
+            "{}, over {}",
+            trim_phrase(v.value, row),
+            with_unit(v.bound, "%")
+        ),
         // The value is what the rule judged (on short rows, the second that ends with the
         // row), so the words say that and not the row's own attitude.
         Field::RollError | Field::PitchError | Field::Roll | Field::Pitch => {

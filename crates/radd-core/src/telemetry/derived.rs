@@ -21,6 +21,7 @@ pub const DERIVED: &[Field] = &[
     Field::MotorMax,
     Field::MotorSpread,
     Field::MotorTrimShift,
+    Field::MotorTrimMotor,
     Field::VoltsPerCell,
     Field::CellSag,
     Field::ClipRate,
@@ -30,7 +31,12 @@ pub const DERIVED: &[Field] = &[
 /// The derived fields that also depend on earlier rows (a fit over the flight, a
 /// counter's increase): a stream that lost rows, or was joined late, gives them other
 /// values for a while than the whole log does.
-pub const FROM_EARLIER_ROWS: &[Field] = &[Field::CellSag, Field::ClipRate, Field::MotorTrimShift];
+pub const FROM_EARLIER_ROWS: &[Field] = &[
+    Field::CellSag,
+    Field::ClipRate,
+    Field::MotorTrimShift,
+    Field::MotorTrimMotor,
+];
 
 /// ArduPilot's motor output range in microseconds (MOT_PWM_MIN/MAX defaults): outputs
 /// are shown as a share of it.
@@ -185,6 +191,10 @@ fn unfixed(x: Fixed) -> f64 {
     x as f64 / FIXED_PER_UNIT
 }
 
+/// µs at which a motor has no headroom left (ArduCopter's MOT_SPIN_MAX, 0.95 by
+/// default, less a little): the mixer then gives up yaw and balance, and which motor is
+/// driven furthest up no longer says which one is weak.
+const SATURATED_US: f64 = PWM_MIN_US + 0.94 * PWM_RANGE_US;
 /// An output beyond this (µs) is not a motor's PWM, and its row is not taken in.
 const PWM_SANE_US: f64 = 5000.0;
 /// Rows the recent ones and the level each hold at most. Their times bound them in a
@@ -226,8 +236,9 @@ struct MotorTrim {
 impl MotorTrim {
     /// Takes in one flying row's motor outputs (µs, one per motor) and its yaw rate, and
     /// returns the largest shift of one motor from its level (µs) that has held for a
-    /// second, once known.
-    fn shift(&mut self, t: f64, outputs: &[f64], yaw_rate: Option<f64>) -> Option<f64> {
+    /// second, once known, with the motor this row drives furthest up (its index among
+    /// the outputs).
+    fn shift(&mut self, t: f64, outputs: &[f64], yaw_rate: Option<f64>) -> Option<(f64, usize)> {
         let n = outputs.len();
         if self.follows_yaw.len() != n {
             *self = MotorTrim {
@@ -254,7 +265,8 @@ impl MotorTrim {
             self.read_spin(&deviation, r, dt);
         }
         self.settle(t);
-        let shift = self.against_level(&deviation).map(fixed);
+        let moved = self.against_level(&deviation);
+        let shift = moved.map(|(largest, _)| fixed(largest));
         self.recent.push_back(TrimRow {
             t,
             dt: fixed(dt),
@@ -264,7 +276,7 @@ impl MotorTrim {
         if self.recent.len() > TRIM_MAX_ROWS {
             self.recent.pop_front();
         }
-        self.held(t)
+        Some((self.held(t)?, moved?.1))
     }
 
     /// The smallest shift over the last [`TRIM_HELD_S`], this row's included: `None`
@@ -350,8 +362,9 @@ impl MotorTrim {
     }
 
     /// The largest shift of one motor's deviation from its level, the yaw pattern taken
-    /// out: `None` until the spin directions and enough of a level are known.
-    fn against_level(&self, deviation: &[Fixed]) -> Option<f64> {
+    /// out, and the motor (its index among the outputs) shifted furthest up: `None`
+    /// until the spin directions and enough of a level are known.
+    fn against_level(&self, deviation: &[Fixed]) -> Option<(f64, usize)> {
         let spin = self.spin.as_ref()?;
         if self.level_time < fixed(TRIM_LEVEL_MIN_S) {
             return None;
@@ -363,11 +376,12 @@ impl MotorTrim {
             .map(|(d, s)| unfixed(*d) - unfixed(*s) / rows)
             .collect();
         let yaw = moved.iter().zip(spin).map(|(m, s)| m * s).sum::<f64>() / spin.len() as f64;
-        moved
-            .iter()
-            .zip(spin)
-            .map(|(m, s)| (m - yaw * s).abs())
-            .reduce(f64::max)
+        let left: Vec<f64> = moved.iter().zip(spin).map(|(m, s)| m - yaw * s).collect();
+        let largest = left.iter().map(|m| m.abs()).reduce(f64::max)?;
+        // A motor that loses thrust is driven harder and the one across from it softer,
+        // by about as much: the one driven harder is the one to look at.
+        let hardest = (0..left.len()).max_by(|&a, &b| left[a].total_cmp(&left[b]))?;
+        Some((largest, hardest))
     }
 }
 
@@ -422,11 +436,15 @@ impl Deriver {
             }
         }
         let flying = row.armed == Some(true) && row.get(Field::Landed) == Some(0.0);
-        match motor_servos.and_then(|s| motor_outputs(row, s)) {
-            Some(outputs) if flying => {
+        match motor_servos.and_then(|s| Some((s, motor_outputs(row, s)?))) {
+            Some((servos, outputs)) if flying => {
                 let yaw_rate = row.get(Field::YawSpeed);
-                if let Some(us) = self.trim.shift(row.t, &outputs, yaw_rate) {
+                if let Some((us, hardest)) = self.trim.shift(row.t, &outputs, yaw_rate) {
                     set(row, Field::MotorTrimShift, us / PWM_RANGE_US * 100.0);
+                    let saturated = outputs.iter().any(|o| *o >= SATURATED_US);
+                    if let (false, Some(servo)) = (saturated, servos.get(hardest)) {
+                        set(row, Field::MotorTrimMotor, (servo + 1) as f64);
+                    }
                 }
             }
             _ if !flying => self.trim = MotorTrim::default(),
@@ -764,10 +782,15 @@ mod tests {
         let weak = [60.0, -60.0, 0.0, 0.0];
         for k in 301..450 {
             let t = f64::from(k) * 0.2;
-            let shift = trim_shift(&mut d, &mut quad_in_flight(t, turning(t), weak));
-            let shift = shift.expect("still known");
+            let mut r = quad_in_flight(t, turning(t), weak);
+            let shift = trim_shift(&mut d, &mut r).expect("still known");
             if k > 305 {
                 assert!((shift - 6.0).abs() < 0.01, "at {t} s: {shift} %");
+                assert_eq!(
+                    r.get(Field::MotorTrimMotor),
+                    Some(1.0),
+                    "at {t} s: the motor driven harder"
+                );
             } else {
                 assert!(shift < 5.0, "at {t} s, before a second of it: {shift} %");
             }

@@ -167,6 +167,7 @@ fields! {
     MotorMax = "motor_max", "%", Mean, "highest motor output, as a share of 1000-2000 us, while armed (derived; the motors from the frame or SERVOn_FUNCTION)";
     MotorSpread = "motor_spread", "%", Mean, "highest minus lowest motor output, as a share of 1000-2000 us, while armed (derived)";
     MotorTrimShift = "motor_trim_shift", "%", Mean, "how far one motor's output has moved against the others from its level over this flight's earlier half minute (the last 5 s left out), yaw turns taken out, held for a second, as a share of 1000-2000 us (derived): a motor, propeller or ESC losing thrust, made up for by the others";
+    MotorTrimMotor = "motor_trim_motor", "index", Last, "with motor_trim_shift, the motor (its output number) driven furthest up against its level, unless a motor is at the top of its range (derived): a motor losing thrust is driven harder, the one across from it softer";
     VoltsPerCell = "volts_per_cell", "V", Last, "battery voltage per cell, the cells counted from the resting voltage before arming (derived)";
     CellSag = "cell_sag", "V", Last, "volts per cell below what this flight's pack gave at the same current (derived: the pack fitted over the last minute of flight)";
     ClipRate = "clip_rate", "count/s", Last, "accelerometer clipping events per second, all IMUs (derived from the clip counters)";

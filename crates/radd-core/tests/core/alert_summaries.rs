@@ -191,8 +191,9 @@ fn strong_wind_names_the_shaking_and_the_ensemble() {
     );
 }
 
-/// The octa's weak motor, which only a profile learnt from its own normal flight sees:
-/// the ensemble's alert names what it found most unusual, the motors' balance.
+/// The octa's weak motor (motor 5, at 60 % thrust), which only a profile learnt from its
+/// own normal flight sees: the ensemble's alert names what it found most unusual, the
+/// motors' balance, and the motor driven harder to make up for it.
 #[test]
 fn an_octas_profile_names_the_motors_balance() {
     use radd_core::judge::profile;
@@ -219,7 +220,7 @@ fn an_octas_profile_names_the_motors_balance() {
         (
             Severity::Warning,
             vec![
-                "unusual flight data, most of all motor trim shift 6 % (5 of 5 models: k-means, DBSCAN, OPTICS, LOF, OCSVM)"
+                "unusual flight data, most of all motor 5 driven harder (the motors 6 % off their level) (5 of 5 models: k-means, DBSCAN, OPTICS, LOF, OCSVM)"
             ]
         )
     );
