@@ -211,8 +211,8 @@ pub fn findings(j: &Judged) -> Vec<Finding> {
     out
 }
 
-/// ", most of all motor trim shift 6.7 %": the feature the ensemble found farthest
-/// from its training rows, with the row's value where a field of that name holds it.
+/// ", most of all roll error 28°": the feature the ensemble found farthest from its
+/// training rows, with the row's value where a field of that name holds it.
 fn most_unusual(m: MostUnusual, row: &Row) -> String {
     let name = m.feature.replace('_', " ");
     match Field::from_name(m.feature).and_then(|f| Some((f, row.get(f)?))) {
@@ -222,11 +222,12 @@ fn most_unusual(m: MostUnusual, row: &Row) -> String {
     }
 }
 
-/// "motor 5 driven harder (the motors 6 % off their level)": the motors' balance moved
+/// "motor 5 driven harder (the motors 6.4 % off their level)": the motors' balance moved
 /// from earlier in the flight, `shift` in % of the output range, naming the motor driven
 /// furthest up where the row knows it.
 fn trim_phrase(shift: f64, row: &Row) -> String {
-    let off = format!("the motors {} off their level", with_unit(shift, "%"));
+    // A tenth of a per cent: healthy motors stay within a few tenths of their level.
+    let off = format!("the motors {shift:.1} % off their level");
     match row.get(Field::MotorTrimMotor) {
         Some(n) => format!("motor {n:.0} driven harder ({off})"),
         None => off,
@@ -329,9 +330,10 @@ fn phrase(f: Field, v: &Violation, row: &Row) -> String {
             motor_phrase(row).unwrap_or_else(|| plain_violation(v, Some(f)))
         }
         Field::MotorTrimShift => format!(
-            "{}, over {}",
+            "{}, {} {}",
             trim_phrase(v.value, row),
-            with_unit(v.bound, "%")
+            if v.value < v.bound { "under" } else { "over" },
+            format_args!("{:.1} %", v.bound)
         ),
         // The value is what the rule judged (on short rows, the second that ends with the
         // row), so the words say that and not the row's own attitude.
@@ -540,6 +542,36 @@ mod tests {
         s.add(&findings(&j));
         assert_eq!(s.reasons(), ["motor 1 at 100 % output, lowest 52 %"]);
         assert_eq!(s.severity(), Some(Severity::Critical));
+    }
+
+    #[test]
+    fn the_motors_balance_names_the_motor_driven_harder_when_it_is_known() {
+        let mut row = Row::empty(0.0);
+        row.set(Field::MotorTrimShift, 6.7);
+        let rule = || Violation::of("motor_trim_shift", 6.7, 1.5, Severity::Warning);
+        let says = |row: &Row| findings(&judged(row.clone(), vec![rule()]))[0].text.clone();
+        assert_eq!(says(&row), "the motors 6.7 % off their level, over 1.5 %");
+        row.set(Field::MotorTrimMotor, 5.0);
+        assert_eq!(
+            says(&row),
+            "motor 5 driven harder (the motors 6.7 % off their level), over 1.5 %"
+        );
+        let mut by_models = judged(row, vec![]);
+        by_models.decision.ensemble_anomalous = true;
+        by_models.decision.votes = vec![crate::judge::matrix::Vote {
+            model: "LOF".into(),
+            score: 9.0,
+            threshold: 2.0,
+            anomalous: true,
+        }];
+        by_models.decision.most_unusual = Some(MostUnusual {
+            feature: "motor_trim_shift",
+            sigma: 9.6,
+        });
+        assert_eq!(
+            findings(&by_models)[0].text,
+            "unusual flight data, most of all motor 5 driven harder (the motors 6.7 % off their level) (1 of 1 models: LOF)"
+        );
     }
 
     #[test]

@@ -220,7 +220,7 @@ fn an_octas_profile_names_the_motors_balance() {
         (
             Severity::Warning,
             vec![
-                "unusual flight data, most of all motor 5 driven harder (the motors 6 % off their level) (5 of 5 models: k-means, DBSCAN, OPTICS, LOF, OCSVM)"
+                "unusual flight data, most of all motor 5 driven harder (the motors 6.5 % off their level) (5 of 5 models: k-means, DBSCAN, OPTICS, LOF, OCSVM)"
             ]
         )
     );
