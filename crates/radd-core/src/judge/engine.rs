@@ -368,9 +368,9 @@ fn decision_of(check: &RowCheck, learnt: LearntCheck, verdict: &Verdict, pace: P
         votes: verdict.votes.iter().map(matrix::Vote::from).collect(),
         ensemble_anomalous: scored && verdict.anomalous,
         not_scored: verdict.not_scored.clone(),
+        // A verdict that could not score its row names no feature.
         most_unusual: verdict
             .top_feature
-            .filter(|_| scored)
             .map(|(feature, sigma)| matrix::MostUnusual { feature, sigma }),
         pace,
     }

@@ -253,6 +253,17 @@ pub struct Alert {
 }
 
 impl Alert {
+    /// The open alert made as serious as `severity`, if that is more than it is: then
+    /// reported again, at row time `t`.
+    fn escalate(&mut self, severity: Severity, t: f64) -> Option<Change> {
+        if severity <= self.severity {
+            return None;
+        }
+        self.severity = severity;
+        self.escalated = Some(t);
+        Some(Change::Escalated(self.clone()))
+    }
+
     /// The alert in one line for a person: its summary, else its most frequent reason.
     pub fn headline(&self) -> String {
         if !self.summary.is_empty() {
@@ -467,12 +478,7 @@ impl Window {
             if !open.alert.phases.contains(&phase) {
                 open.alert.phases.push(phase);
             }
-            if severity > open.alert.severity {
-                open.alert.severity = severity;
-                open.alert.escalated = Some(t);
-                return Some(Change::Escalated(open.alert.clone()));
-            }
-            return None;
+            return open.alert.escalate(severity, t);
         }
         let alert = Alert {
             kind,
@@ -644,14 +650,8 @@ impl Window {
                 count_reasons(&mut alert.reasons, &reasons);
                 self.summary.add(&newest.findings);
                 self.summary.add_texts(&newest.texts);
-                let was = alert.severity;
-                sync_summary(alert, &self.summary);
-                alert.severity = alert.severity.max(was);
-                if alert.severity > was {
-                    alert.escalated = Some(t);
-                    return Some(Change::Escalated(alert.clone()));
-                }
-                None
+                sync_words(alert, &self.summary);
+                self.summary.severity().and_then(|s| alert.escalate(s, t))
             }
             None if raises => {
                 // The alert is about every anomalous row of the window that raised it.
@@ -708,11 +708,16 @@ impl Window {
 /// Puts the summary so far into the alert: its words, its quotes and its severity (an
 /// alert given no findings stays a warning).
 fn sync_summary(alert: &mut Alert, summary: &Summary) {
-    alert.summary = summary.reasons();
-    alert.autopilot = summary.texts().to_vec();
+    sync_words(alert, summary);
     if let Some(s) = summary.severity() {
         alert.severity = s;
     }
+}
+
+/// Puts the summary's words and quotes into the alert.
+fn sync_words(alert: &mut Alert, summary: &Summary) {
+    alert.summary = summary.reasons();
+    alert.autopilot = summary.texts().to_vec();
 }
 
 /// Gives an alert computed from bare verdicts ([`alerts_over`]) its summary, quotes and

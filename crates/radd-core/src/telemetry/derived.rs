@@ -370,13 +370,15 @@ impl MotorTrim {
             return None;
         }
         let rows = self.level.len() as f64;
-        let moved: Vec<f64> = deviation
+        let mut left: Vec<f64> = deviation
             .iter()
             .zip(&self.level_sum)
             .map(|(d, s)| unfixed(*d) - unfixed(*s) / rows)
             .collect();
-        let yaw = moved.iter().zip(spin).map(|(m, s)| m * s).sum::<f64>() / spin.len() as f64;
-        let left: Vec<f64> = moved.iter().zip(spin).map(|(m, s)| m - yaw * s).collect();
+        let yaw = left.iter().zip(spin).map(|(m, s)| m * s).sum::<f64>() / spin.len() as f64;
+        for (m, s) in left.iter_mut().zip(spin) {
+            *m -= yaw * s;
+        }
         let largest = left.iter().map(|m| m.abs()).reduce(f64::max)?;
         // A motor that loses thrust is driven harder and the one across from it softer,
         // by about as much: the one driven harder is the one to look at.

@@ -155,7 +155,7 @@ fn silence_line(a: &Alert, state: AlertState) -> String {
     let silent = silent.join(", ");
     let phase = a.phases.first().map_or("", |p| p.name());
     match (state, a.end) {
-        (AlertState::Raised | AlertState::Escalated, _) => format!(
+        _ if state.sounds() => format!(
             "ALERT raised at {} (onset {}) in {phase}: the vehicle is silent: no {silent} (critical)",
             fmt_t(a.start),
             fmt_t(a.onset)
