@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 
 use clap::CommandFactory;
 use radd_core::telemetry::field::{Combine, FIELDS, Field};
-use radd_core::telemetry::mapping::{BINDINGS, DERIVED, Format, Formula};
+use radd_core::telemetry::mapping::{BINDINGS, DATAFLASH_FALLBACKS, DERIVED, Format, Formula};
 
 use crate::cli::Cli;
 
@@ -74,11 +74,18 @@ fn source(format: Format, field: Field) -> String {
         .iter()
         .filter(|b| b.format == format && b.field == field)
         .map(|b| {
-            if b.scale == 1.0 {
+            let mut line = if b.scale == 1.0 {
                 format!("`{}.{}`", b.message, b.key)
             } else {
                 format!("`{}.{}` × {}", b.message, b.key, scale(b.scale))
+            };
+            let superseded = DATAFLASH_FALLBACKS
+                .iter()
+                .find(|&&(m, k, _)| format == Format::DataFlash && m == b.message && k == b.key);
+            if let Some((_, _, by)) = superseded {
+                line.push_str(&format!(" (a log without {by})"));
             }
+            line
         })
         .collect();
     for d in DERIVED

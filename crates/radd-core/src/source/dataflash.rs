@@ -32,6 +32,9 @@ const HEADER_LEN: usize = 3;
 const FMT_TYPE: u8 = 0x80;
 /// FMT's own layout: type u8, length u8, name char[4], format char[16], columns char[64].
 const FMT_LEN: usize = 89;
+/// Samples of untimed records held for the first timed one (a log's parameters, modes
+/// and events before it: a few hundred); past this they are given at boot.
+const MAX_UNTIMED: usize = 10_000;
 /// A record's length is one byte: nothing is longer.
 const MAX_RECORD: usize = 255;
 const BUF_SIZE: usize = 256 * 1024;
@@ -47,7 +50,23 @@ struct Column {
     /// FMTU unit id and multiplier id, when the log declared them.
     unit: Option<u8>,
     mult: Option<u8>,
+    /// The scale older firmware stored this integer column in, for a log without FMTU
+    /// ([`STORED_SCALES`]).
+    stored_scale: Option<f64>,
 }
+
+/// Integer columns whose scale the log says only in FMTU, which ArduPilot writes since
+/// about 2017 (ArduCopter 3.5): before it they were stored in these scales (ArduCopter
+/// 3.2–3.4's `Log_Write_Control_Tuning` and `Log_Write_Current`, which also wrote
+/// CTUN's throttles as floats 0..1 from 3.4 on: a float column is read as stored).
+const STORED_SCALES: &[(&str, &str, f64)] = &[
+    ("CTUN", "ThrOut", 1e-3),
+    ("CTUN", "ThrIn", 1e-3),
+    ("CTUN", "CRt", 1e-2),
+    ("CTUN", "DCRt", 1e-2),
+    ("CURR", "Volt", 1e-2),
+    ("CURR", "Curr", 1e-2),
+];
 
 /// What the reader does with a message type beyond the numeric mapping.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -280,6 +299,10 @@ pub struct DataFlashReader<R> {
     junk_cause: Option<String>,
     pending: std::collections::VecDeque<Event>,
     last_t: Option<f64>,
+    /// What records without a time column said before any record with one (ArduCopter
+    /// 3.3's MODE, EV and PARM have none): given with the first timed record, whose time
+    /// is the nearest the log has, not as a row at boot.
+    untimed: Vec<Sample>,
     vehicle: MavType,
     has_mise: bool,
     last_cmd: Option<(u64, f64)>,
@@ -298,6 +321,9 @@ pub struct DataFlashReader<R> {
     /// The first ARM, EV 10/11 or arming text, and when.
     first_evidence: Option<(f64, bool, ArmedBy)>,
     motors: MotorOutputs,
+    /// The estimator whose records fill the row (`EKF`, `NKF`, `XKF`): the one
+    /// `AHRS_EKF_TYPE` names, else the first the log holds.
+    ekf_flown: Option<&'static str>,
 }
 
 /// How the armed state of a DataFlash log starts, decided by reading the file once ahead
@@ -456,6 +482,7 @@ impl<R: Read> DataFlashReader<R> {
             junk_cause: None,
             pending: std::collections::VecDeque::default(),
             last_t: None,
+            untimed: Vec::new(),
             vehicle: MavType::MAV_TYPE_QUADROTOR,
             has_mise: false,
             last_cmd: None,
@@ -468,6 +495,7 @@ impl<R: Read> DataFlashReader<R> {
             evidence_only: false,
             first_evidence: None,
             motors: MotorOutputs::default(),
+            ekf_flown: None,
         }
     }
 
@@ -696,6 +724,13 @@ impl<R: Read> DataFlashReader<R> {
         } else {
             self.end_junk();
         }
+        if !self.untimed.is_empty() {
+            self.pending.push_back(Event::Samples {
+                t: 0.0,
+                recv_t: 0.0,
+                samples: std::mem::take(&mut self.untimed),
+            });
+        }
         if self.records == 0 {
             let ev = self.problem(
                 0,
@@ -766,6 +801,14 @@ impl<R: Read> DataFlashReader<R> {
                 if name == "MISE" {
                     self.has_mise = true;
                 }
+                if mapping::DATAFLASH_FALLBACKS
+                    .iter()
+                    .any(|&(_, _, by)| by == name)
+                {
+                    for f in self.formats.iter_mut().flatten() {
+                        f.plans.clear();
+                    }
+                }
                 // Units the log declared before this FMT was redefined no longer apply.
                 f.plans.clear();
                 self.formats[new_ty as usize] = Some(f);
@@ -821,37 +864,59 @@ impl<R: Read> DataFlashReader<R> {
         }
         match c.mult.and_then(|m| self.mults.get(&m)) {
             Some(&m) if m != 0.0 => Some(raw * m),
+            _ if self.declared != Declared::Units => Some(raw * c.stored_scale.unwrap_or(1.0)),
             _ => Some(raw),
         }
     }
 
     fn ensure_plan(&mut self, ty: u8, instance: usize) {
+        let Some(f) = self.formats[ty as usize].as_ref() else {
+            return;
+        };
+        if f.plans.get(instance).is_some_and(Option::is_some) {
+            return;
+        }
+        let name = if f.instance.is_some() {
+            format!("{}[{instance}]", f.name)
+        } else {
+            f.name.clone()
+        };
+        // One estimator fills the row: a log can hold two (EKF2 and EKF3 both running),
+        // and their records interleaved would be neither's estimate.
+        let flown = match mapping::ekf_family(&name) {
+            Some(family) => *self.ekf_flown.get_or_insert(family) == family,
+            None => true,
+        };
+        let mut plan = Plan::default();
+        if flown {
+            for (i, c) in f.columns.iter().enumerate() {
+                let (message, column) = mapping::dataflash_modern_name(&name, &c.name);
+                for (key, field, scale) in mapping::bindings_named(Format::DataFlash, &message) {
+                    let superseded = mapping::DATAFLASH_FALLBACKS.iter().any(|&(m, k, by)| {
+                        m == message
+                            && k == column
+                            && self.formats.iter().flatten().any(|f| f.name == by)
+                    });
+                    if key == column && !superseded {
+                        plan.values.push((i, field, scale));
+                    }
+                }
+                for (key, derived, input) in
+                    mapping::derived_inputs_named(Format::DataFlash, &message)
+                {
+                    if key == column {
+                        plan.derived.push((i, derived, input));
+                    }
+                }
+            }
+        }
         let Some(f) = self.formats[ty as usize].as_mut() else {
             return;
         };
         if f.plans.len() <= instance {
             f.plans.resize(instance + 1, None);
         }
-        if f.plans[instance].is_none() {
-            let name = if f.instance.is_some() {
-                format!("{}[{instance}]", f.name)
-            } else {
-                f.name.clone()
-            };
-            let column = |key: &str| f.columns.iter().position(|c| c.name == key);
-            let mut plan = Plan::default();
-            for (key, field, scale) in mapping::bindings_named(Format::DataFlash, &name) {
-                if let Some(i) = column(key) {
-                    plan.values.push((i, field, scale));
-                }
-            }
-            for (key, derived, input) in mapping::derived_inputs_named(Format::DataFlash, &name) {
-                if let Some(i) = column(key) {
-                    plan.derived.push((i, derived, input));
-                }
-            }
-            f.plans[instance] = Some(plan);
-        }
+        f.plans[instance] = Some(plan);
     }
 
     fn decode_data(&mut self, ty: u8, start: usize, len: usize) {
@@ -880,10 +945,10 @@ impl<R: Read> DataFlashReader<R> {
             Some(i) => {
                 let c = &fmt.columns[i];
                 let raw = raw_number(c.kind, rec, c.offset).unwrap_or(0.0);
-                if c.name == "TimeMS" {
-                    raw / 1e3
-                } else {
+                if c.name == "TimeUS" {
                     raw / 1e6
+                } else {
+                    raw / 1e3
                 }
             }
             None => self.last_t.unwrap_or(0.0),
@@ -922,7 +987,16 @@ impl<R: Read> DataFlashReader<R> {
             _ => None,
         };
         let outputs: Vec<Option<f64>> = if self.start == ArmingStart::Motors && fmt.name == "RCOU" {
-            (1..=14).map(|i| number(&format!("C{i}"))).collect()
+            let mut outputs = vec![None; 14];
+            for c in &fmt.columns {
+                if let Some(slot) = mapping::rcou_output(&c.name)
+                    .and_then(|n| n.checked_sub(1))
+                    .and_then(|i| outputs.get_mut(i))
+                {
+                    *slot = raw_number(c.kind, rec, c.offset);
+                }
+            }
+            outputs
         } else {
             Vec::new()
         };
@@ -935,10 +1009,14 @@ impl<R: Read> DataFlashReader<R> {
                 .map(text_of),
             _ => None,
         };
-        self.last_t = Some(t);
+        let timed = fmt.time.is_some();
+        if timed {
+            self.last_t = Some(t);
+        }
         let mut samples = Vec::new();
-        if fmt.time.is_some() {
+        if timed {
             self.starting_state(t, &mut samples);
+            samples.append(&mut self.untimed);
         }
         if !outputs.is_empty() {
             if let Some(armed) = self.motors.armed(|i| outputs.get(i - 1).copied().flatten()) {
@@ -1009,6 +1087,16 @@ impl<R: Read> DataFlashReader<R> {
             Special::Param => {
                 if let (Some(name), Some(value)) = (name, a) {
                     self.motors.param(&name, value);
+                    if name == "AHRS_EKF_TYPE" {
+                        if let Some(family) = mapping::ekf_family_of_type(value) {
+                            if self.ekf_flown != Some(family) {
+                                self.ekf_flown = Some(family);
+                                for f in self.formats.iter_mut().flatten() {
+                                    f.plans.clear();
+                                }
+                            }
+                        }
+                    }
                     samples.push(Sample::Param { name, value });
                 }
             }
@@ -1092,6 +1180,10 @@ impl<R: Read> DataFlashReader<R> {
                 }
             }
         }
+        if !timed && self.last_t.is_none() && self.untimed.len() < MAX_UNTIMED {
+            self.untimed.append(&mut samples);
+            return;
+        }
         if !samples.is_empty() {
             // A type's FMTU comes before its first record, so a log that declares units
             // has declared some by its first record of flight data (parameters and the
@@ -1125,9 +1217,9 @@ enum Declared {
 
 /// Said of a log without FMTU records, once, at its first record of flight data.
 const NO_UNITS: &str = "the log declares no units (no FMTU records; ArduPilot before \
-     about 2017 wrote none): values are read as stored, so a column whose unit or scale \
-     changed since (CTUN's climb rate in cm/s, its throttle out of 1000) is misread, and \
-     phases and alerts of this log may be wrong";
+     about 2017 wrote none): its integer columns are read in the scales ArduCopter 3.2–3.4 \
+     stored them in (CTUN's throttle out of 1000 and climb rate in cm/s, CURR's centivolts \
+     and centiamps); a log of other firmware may be misread";
 
 /// Builds a message format from an FMT record; returns the length the format string
 /// implies, or None when it holds a character radd does not know.
@@ -1154,13 +1246,22 @@ fn build_format(
             offset,
             unit: None,
             mult: None,
+            stored_scale: STORED_SCALES
+                .iter()
+                .find(|&&(m, c, _)| m == name && names.get(i) == Some(&c))
+                .filter(|_| kind_scale(k).is_none() && !matches!(k, b'f' | b'd' | b'g'))
+                .map(|&(_, _, s)| s),
         });
         offset += size;
     }
     let computed = known.then_some(offset);
+    // ArduCopter 3.3 and earlier stamped GPS records with the receiver's time of week
+    // (TimeMS beside Week) and their boot time in T.
+    let gps_time = names.contains(&"Week") && names.contains(&"T");
     let time = cols.iter().position(|c| {
         (c.name == "TimeUS" && matches!(c.kind, b'Q' | b'q'))
-            || (c.name == "TimeMS" && matches!(c.kind, b'I' | b'i'))
+            || (c.name == "TimeMS" && matches!(c.kind, b'I' | b'i') && !gps_time)
+            || (c.name == "T" && matches!(c.kind, b'I' | b'i') && gps_time)
     });
     // Without FMTU (older logs) the instance column goes by its usual names.
     let instance = cols
@@ -1294,6 +1395,210 @@ mod tests {
         declared.extend(rec(7, 500_000, &fmtu));
         declared.extend(ctun(1_000_000));
         assert_eq!(problems(declared), []);
+    }
+
+    /// A record of older firmware, stamped in milliseconds (`TimeMS`, u32).
+    fn rec_ms(ty: u8, t_ms: u32, rest: &[u8]) -> Vec<u8> {
+        let mut r = vec![HEAD1, HEAD2, ty];
+        r.extend(t_ms.to_le_bytes());
+        r.extend(rest);
+        r
+    }
+
+    fn i16s(values: &[i16]) -> Vec<u8> {
+        values.iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+
+    fn f32s(values: &[f32]) -> Vec<u8> {
+        values.iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+
+    /// The values each field got, in order.
+    fn values(s: &[(f64, Sample)], field: Field) -> Vec<f64> {
+        s.iter()
+            .filter_map(|(_, x)| match x {
+                Sample::Value(f, v) if *f == field => Some(*v),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_arducopter_3_3_log_is_read_in_the_names_and_scales_it_was_written_in() {
+        // Layouts as ArduCopter 3.3 wrote them (erlerobot/logs, "ArduCopter V3.3-dev"):
+        // no FMTU, TimeMS, a second IMU as IMU2, the outputs as Ch1…, CTUN's throttle
+        // out of 1000 and climb in cm/s, CURR in centivolts and centiamps.
+        let mut log = Vec::new();
+        log.extend(fmt(
+            1,
+            "RCOU",
+            "Ihhhhhhhhhhhh",
+            "TimeMS,Ch1,Ch2,Ch3,Ch4,Ch5,Ch6,Ch7,Ch8,Ch9,Ch10,Ch11,Ch12",
+        ));
+        log.extend(fmt(
+            2,
+            "CTUN",
+            "Ihhhffecchh",
+            "TimeMS,ThrIn,AngBst,ThrOut,DAlt,Alt,BarAlt,DSAlt,SAlt,DCRt,CRt",
+        ));
+        log.extend(fmt(
+            3,
+            "CURR",
+            "IhIhhhf",
+            "TimeMS,ThrOut,ThrInt,Volt,Curr,Vcc,CurrTot",
+        ));
+        log.extend(fmt(
+            4,
+            "IMU2",
+            "Iffffff",
+            "TimeMS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ",
+        ));
+        log.extend(fmt(
+            5,
+            "GPS",
+            "BIhBcLLeeEefI",
+            "Status,TimeMS,Week,NSats,HDop,Lat,Lng,RelAlt,Alt,Spd,GCrs,VZ,T",
+        ));
+        log.extend(fmt(
+            6,
+            "EKF4",
+            "IcccccccbbBB",
+            "TimeMS,SV,SP,SH,SMX,SMY,SMZ,SVT,OFN,EFE,FS,DS",
+        ));
+        log.extend(fmt(
+            7,
+            "VIBE",
+            "QfffIII",
+            "TimeUS,VibeX,VibeY,VibeZ,Clip0,Clip1,Clip2",
+        ));
+        let outputs = [1500, 1510, 1490, 1505, 0, 0, 0, 0, 0, 0, 0, 0];
+        log.extend(rec_ms(1, 1000, &i16s(&outputs)));
+        let mut ctun = i16s(&[500, 0, 520]);
+        ctun.extend(f32s(&[10.0, 9.5]));
+        ctun.extend(950i32.to_le_bytes());
+        ctun.extend(i16s(&[0, 0, 40, 150]));
+        log.extend(rec_ms(2, 1000, &ctun));
+        let mut curr = i16s(&[520]);
+        curr.extend(0u32.to_le_bytes());
+        curr.extend(i16s(&[1254, 1830, 500]));
+        curr.extend(f32s(&[300.0]));
+        log.extend(rec_ms(3, 1000, &curr));
+        log.extend(rec_ms(4, 1000, &f32s(&[0.0, 0.0, 0.1, 0.2, 0.3, -9.8])));
+        // GPS's time is its second column: the record is built whole.
+        let mut gps = vec![HEAD1, HEAD2, 5, 3];
+        // TimeMS is the receiver's time of the GPS week (38.7 h in); T the boot time.
+        gps.extend(139_473_200u32.to_le_bytes());
+        gps.extend(1800i16.to_le_bytes());
+        gps.push(11);
+        gps.extend(i16s(&[85]));
+        gps.extend(473_977_000i32.to_le_bytes());
+        gps.extend(85_455_000i32.to_le_bytes());
+        gps.extend(950i32.to_le_bytes());
+        gps.extend(45_000i32.to_le_bytes());
+        gps.extend(420u32.to_le_bytes());
+        gps.extend(9000i32.to_le_bytes());
+        gps.extend(f32s(&[0.1]));
+        gps.extend(1000u32.to_le_bytes());
+        log.extend(gps);
+        let mut ekf4 = i16s(&[35, 12, 80, 10, 10, 10, 0]);
+        ekf4.extend([0, 0, 0, 0]);
+        log.extend(rec_ms(6, 1000, &ekf4));
+        let mut vibe = f32s(&[4.0, 5.0, 12.0]);
+        vibe.extend([2u32, 7, 9].iter().flat_map(|v| v.to_le_bytes()));
+        log.extend(rec(7, 1_000_000, &vibe));
+        let s = samples(log);
+        assert_eq!(values(&s, Field::Servo1), [1500.0]);
+        assert_eq!(values(&s, Field::Servo4), [1505.0]);
+        let close = |got: Vec<f64>, want: f64| {
+            assert!(
+                got.len() == 1 && (got[0] - want).abs() < 1e-6,
+                "{got:?} against {want}"
+            );
+        };
+        close(values(&s, Field::Throttle), 52.0);
+        close(values(&s, Field::Climb), 1.5);
+        close(values(&s, Field::RelativeAlt), 9.5);
+        close(values(&s, Field::BatteryVoltage), 12.54);
+        close(values(&s, Field::BatteryCurrent), 18.3);
+        close(values(&s, Field::Accel1Z), -9.8);
+        close(values(&s, Field::SatellitesVisible), 11.0);
+        assert!(
+            s.iter()
+                .any(|(t, x)| *t == 1.0 && matches!(x, Sample::Value(Field::SatellitesVisible, _))),
+            "the GPS record is stamped with its boot time"
+        );
+        close(values(&s, Field::GpsEph), 0.85);
+        close(values(&s, Field::Groundspeed), 4.2);
+        close(values(&s, Field::EkfVelVariance), 0.35);
+        close(values(&s, Field::EkfPosVertVariance), 0.8);
+        close(values(&s, Field::VibrationZ), 12.0);
+        close(values(&s, Field::Clipping0), 2.0);
+        close(values(&s, Field::Clipping1), 7.0);
+        close(values(&s, Field::Clipping2), 9.0);
+        assert!(
+            values(&s, Field::Accel0Z).is_empty(),
+            "IMU2 is the second IMU"
+        );
+    }
+
+    #[test]
+    fn the_estimator_the_autopilot_flies_on_fills_the_row() {
+        // EKF2 and EKF3 both running (ArduCopter 3.6–4.x with both enabled): their test
+        // ratios interleaved would be neither's.
+        let head = || {
+            let mut log = Vec::new();
+            log.extend(fmt(1, "PARM", "QNf", "TimeUS,Name,Value"));
+            log.extend(fmt(2, "NKF4", "Qccc", "TimeUS,SV,SP,SH"));
+            log.extend(fmt(3, "XKF4", "Qccc", "TimeUS,SV,SP,SH"));
+            log
+        };
+        let ratios = |log: &mut Vec<u8>| {
+            log.extend(rec(2, 1_000_000, &i16s(&[20, 0, 0])));
+            log.extend(rec(3, 1_000_000, &i16s(&[60, 0, 0])));
+            log.extend(rec(2, 1_200_000, &i16s(&[21, 0, 0])));
+            log.extend(rec(3, 1_200_000, &i16s(&[61, 0, 0])));
+        };
+        let param = |value: f32| {
+            let mut name = b"AHRS_EKF_TYPE".to_vec();
+            name.resize(16, 0);
+            name.extend(value.to_le_bytes());
+            rec(1, 500_000, &name)
+        };
+        for (ekf_type, want) in [
+            (Some(2.0), [0.2, 0.21]),
+            (Some(3.0), [0.6, 0.61]),
+            (None, [0.2, 0.21]),
+        ] {
+            let mut log = head();
+            if let Some(t) = ekf_type {
+                log.extend(param(t));
+            }
+            ratios(&mut log);
+            let got = values(&samples(log), Field::EkfVelVariance);
+            assert_eq!(got.len(), 2, "AHRS_EKF_TYPE {ekf_type:?}: {got:?}");
+            for (g, w) in got.iter().zip(want) {
+                assert!(
+                    (g - w).abs() < 1e-9,
+                    "AHRS_EKF_TYPE {ekf_type:?}: {got:?}, want {want:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn ctun_gives_the_altitude_only_to_a_log_without_pos() {
+        let mut log = Vec::new();
+        log.extend(fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt"));
+        log.extend(fmt(2, "POS", "Qf", "TimeUS,RelHomeAlt"));
+        log.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
+        log.extend(rec(2, 1_000_000, &f32s(&[8.5])));
+        log.extend(rec(1, 1_200_000, &f32s(&[10.0, 9.1])));
+        assert_eq!(values(&samples(log), Field::RelativeAlt), [8.5]);
+        let mut old = Vec::new();
+        old.extend(fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt"));
+        old.extend(fmt(3, "MSG", "QZ", "TimeUS,Message"));
+        old.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
+        assert_eq!(values(&samples(old), Field::RelativeAlt), [9.0]);
     }
 
     #[test]

@@ -165,6 +165,8 @@ table! {
     DataFlash "POS"."Lng" => Lon * 1.0;
     DataFlash "POS"."Alt" => AltMsl * 1.0;
     DataFlash "POS"."RelHomeAlt" => RelativeAlt * 1.0;
+    // Only in a log without POS (DATAFLASH_FALLBACKS): ArduCopter 3.3 and earlier.
+    DataFlash "CTUN"."Alt" => RelativeAlt * 1.0;
     DataFlash "XKF1[0]"."VN" => Vx * 1.0;
     DataFlash "XKF1[0]"."VE" => Vy * 1.0;
     DataFlash "XKF1[0]"."VD" => Vz * 1.0;
@@ -439,9 +441,109 @@ pub fn bindings_named(format: Format, message: &str) -> Vec<(&'static str, Field
         .collect()
 }
 
+/// DataFlash bindings that fill their field only in a log that does not declare the
+/// message carrying it now: (message, key, that message). ArduCopter before 3.4 logged no
+/// POS; its CTUN.Alt is the inertial navigation's altitude above home, which POS's
+/// RelHomeAlt is since.
+pub const DATAFLASH_FALLBACKS: &[(&str, &str, &str)] = &[("CTUN", "Alt", "POS")];
+
+/// Older firmware's DataFlash names, as (old message, modern message). Before messages
+/// carried an instance column (ArduPilot 4.0 and earlier) a second sensor was a message
+/// of its own (IMU2, BAR2, GPS2), and CURR held what BAT holds now. The estimator's
+/// records are EKF1… (ArduCopter 3.2–3.3), NKF1… (EKF2) or XKF1… (EKF3), core 0 unless
+/// an instance says otherwise; the row takes the one the autopilot flies on
+/// (`AHRS_EKF_TYPE`, [`ekf_family`]).
+const DATAFLASH_OLD_MESSAGES: &[(&str, &str)] = &[
+    ("IMU", "IMU[0]"),
+    ("IMU2", "IMU[1]"),
+    ("IMU3", "IMU[2]"),
+    ("GPS", "GPS[0]"),
+    ("GPS2", "GPS[1]"),
+    ("GPA", "GPA[0]"),
+    ("GPA2", "GPA[1]"),
+    ("BARO", "BARO[0]"),
+    ("BAR2", "BARO[1]"),
+    ("BAR3", "BARO[2]"),
+    ("CURR", "BAT[0]"),
+    ("BAT", "BAT[0]"),
+    ("VIBE", "VIBE[0]"),
+    ("EKF1", "XKF1[0]"),
+    ("EKF4", "XKF4[0]"),
+    ("NKF1", "XKF1[0]"),
+    ("NKF1[0]", "XKF1[0]"),
+    ("NKF4", "XKF4[0]"),
+    ("NKF4[0]", "XKF4[0]"),
+    ("XKF1", "XKF1[0]"),
+    ("XKF4", "XKF4[0]"),
+];
+
+/// The (message, column) the table names for a column of a DataFlash log, which may be
+/// of older firmware: its messages as `DATAFLASH_OLD_MESSAGES` says, RCOU's `Ch1`/`Chan1`
+/// as `C1` (ArduCopter 3.4 and earlier), CTUN's `ThrOut` as `ThO` (3.3 and earlier),
+/// and the one VIBE record of ArduCopter 3.3–4.0, whose `Clip0`…`Clip2` are the clip
+/// counts of IMUs 0–2, as the `Clip` of `VIBE[0]`…`VIBE[2]`.
+pub fn dataflash_modern_name(message: &str, column: &str) -> (String, String) {
+    if message == "VIBE" {
+        if let Some(i @ ('0' | '1' | '2')) = column.strip_prefix("Clip").and_then(|n| {
+            let mut c = n.chars();
+            c.next().filter(|_| c.next().is_none())
+        }) {
+            return (format!("VIBE[{i}]"), "Clip".to_string());
+        }
+    }
+    let modern = DATAFLASH_OLD_MESSAGES
+        .iter()
+        .find(|(old, _)| *old == message)
+        .map_or(message, |&(_, new)| new);
+    let column = match (message, column) {
+        ("RCOU", c) => rcou_output(c).map_or_else(|| c.to_string(), |n| format!("C{n}")),
+        ("CTUN", "ThrOut") => "ThO".to_string(),
+        (_, c) => c.to_string(),
+    };
+    (modern.to_string(), column)
+}
+
+/// The output number (1-based) of an RCOU column: `C1` today, `Ch1` in ArduCopter
+/// 3.2–3.4, `Chan1` before.
+pub fn rcou_output(column: &str) -> Option<usize> {
+    ["C", "Ch", "Chan"]
+        .into_iter()
+        .filter_map(|prefix| column.strip_prefix(prefix))
+        .find(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+        .and_then(|n| n.parse().ok())
+}
+
+/// Which estimator a DataFlash message's records come from: `EKF` (ArduCopter 3.2–3.4's
+/// EKF1), `NKF` (EKF2) or `XKF` (EKF3), for messages of the estimator's own (`XKF4`,
+/// `NKF1[0]`).
+pub fn ekf_family(message: &str) -> Option<&'static str> {
+    let family = ["EKF", "NKF", "XKF"].into_iter().find(|f| {
+        message
+            .strip_prefix(f)
+            .is_some_and(|rest| rest.starts_with(|c: char| c.is_ascii_digit()))
+    })?;
+    Some(family)
+}
+
+/// The estimator family the autopilot flies on, from `AHRS_EKF_TYPE` (1 EKF1, 2 EKF2,
+/// 3 EKF3); other values (DCM, external, SITL's own) name none.
+pub fn ekf_family_of_type(ahrs_ekf_type: f64) -> Option<&'static str> {
+    match ahrs_ekf_type as i64 {
+        1 => Some("EKF"),
+        2 => Some("NKF"),
+        3 => Some("XKF"),
+        _ => None,
+    }
+}
+
 /// Whether any binding (or derived field's input) names this message, with or without an instance (`IMU` covers
-/// `IMU[0]`, `IMU[1]`…).
+/// `IMU[0]`, `IMU[1]`…), under its modern name when it is older firmware's
+/// ([`dataflash_modern_name`]).
 pub fn has_bindings_for_message(format: Format, base: &str) -> bool {
+    let modern = (format == Format::DataFlash).then(|| dataflash_modern_name(base, "").0);
+    let base = modern
+        .as_deref()
+        .map_or(base, |m| m.split('[').next().unwrap_or(m));
     let names = |message: &str| {
         message
             .strip_prefix(base)
@@ -939,6 +1041,28 @@ pub fn mode_number(vehicle: apm::MavType, name: &str) -> Option<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn older_firmwares_dataflash_names_read_as_todays() {
+        let modern = |m, c| dataflash_modern_name(m, c);
+        assert_eq!(modern("RCOU", "Ch12"), ("RCOU".into(), "C12".into()));
+        assert_eq!(modern("RCOU", "Chan3"), ("RCOU".into(), "C3".into()));
+        assert_eq!(modern("RCOU", "C3"), ("RCOU".into(), "C3".into()));
+        assert_eq!(modern("IMU2", "AccZ"), ("IMU[1]".into(), "AccZ".into()));
+        assert_eq!(modern("VIBE", "Clip2"), ("VIBE[2]".into(), "Clip".into()));
+        assert_eq!(modern("VIBE", "VibeX"), ("VIBE[0]".into(), "VibeX".into()));
+        assert_eq!(modern("NKF4[0]", "SV"), ("XKF4[0]".into(), "SV".into()));
+        // Today's names and instances pass unchanged; another EKF core is not core 0.
+        assert_eq!(modern("IMU[1]", "AccZ"), ("IMU[1]".into(), "AccZ".into()));
+        assert_eq!(modern("NKF4[1]", "SV"), ("NKF4[1]".into(), "SV".into()));
+        assert_eq!(rcou_output("Cx"), None);
+        assert_eq!(rcou_output("Ch"), None);
+        assert!(has_bindings_for_message(Format::DataFlash, "CURR"));
+        assert!(has_bindings_for_message(Format::DataFlash, "BAR2"));
+        assert!(!has_bindings_for_message(Format::DataFlash, "NKF6"));
+        assert_eq!(ekf_family("NKF1[0]"), Some("NKF"));
+        assert_eq!(ekf_family("XKFS"), None);
+    }
 
     #[test]
     fn cross_track_is_the_error_across_the_desired_velocity() {
