@@ -79,10 +79,10 @@ fn source(format: Format, field: Field) -> String {
             } else {
                 format!("`{}.{}` × {}", b.message, b.key, scale(b.scale))
             };
-            let superseded = DATAFLASH_FALLBACKS
-                .iter()
-                .find(|&&(m, k, _)| format == Format::DataFlash && m == b.message && k == b.key);
-            if let Some((_, _, by)) = superseded {
+            let superseded = DATAFLASH_FALLBACKS.iter().find(|&&(m, k, f, _)| {
+                format == Format::DataFlash && m == b.message && k == b.key && f == b.field
+            });
+            if let Some((_, _, _, by)) = superseded {
                 line.push_str(&format!(" (a log without {by})"));
             }
             line

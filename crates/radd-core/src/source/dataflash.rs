@@ -803,7 +803,7 @@ impl<R: Read> DataFlashReader<R> {
                 }
                 if mapping::DATAFLASH_FALLBACKS
                     .iter()
-                    .any(|&(_, _, by)| by == name)
+                    .any(|&(_, _, _, by)| by == name)
                 {
                     for f in self.formats.iter_mut().flatten() {
                         f.plans.clear();
@@ -892,9 +892,10 @@ impl<R: Read> DataFlashReader<R> {
             for (i, c) in f.columns.iter().enumerate() {
                 let (message, column) = mapping::dataflash_modern_name(&name, &c.name);
                 for (key, field, scale) in mapping::bindings_named(Format::DataFlash, &message) {
-                    let superseded = mapping::DATAFLASH_FALLBACKS.iter().any(|&(m, k, by)| {
+                    let superseded = mapping::DATAFLASH_FALLBACKS.iter().any(|&(m, k, f, by)| {
                         m == message
                             && k == column
+                            && f == field
                             && self.formats.iter().flatten().any(|f| f.name == by)
                     });
                     if key == column && !superseded {
@@ -1599,6 +1600,33 @@ mod tests {
         old.extend(fmt(3, "MSG", "QZ", "TimeUS,Message"));
         old.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
         assert_eq!(values(&samples(old), Field::RelativeAlt), [9.0]);
+    }
+
+    #[test]
+    fn the_first_imus_gyro_gives_the_body_rates_only_to_a_log_without_rate() {
+        let imu = |log: &mut Vec<u8>| {
+            log.extend(fmt(1, "IMU", "Qfff", "TimeUS,GyrX,GyrY,GyrZ"));
+            log.extend(fmt(3, "MSG", "QZ", "TimeUS,Message"));
+        };
+        let mut old = Vec::new();
+        imu(&mut old);
+        old.extend(rec(1, 1_000_000, &f32s(&[0.25, -0.5, 0.125])));
+        let s = samples(old);
+        assert_eq!(values(&s, Field::RollSpeed), [0.25]);
+        assert_eq!(values(&s, Field::YawSpeed), [0.125]);
+        assert_eq!(values(&s, Field::Gyro0X), [0.25]);
+        let mut new = Vec::new();
+        imu(&mut new);
+        new.extend(fmt(2, "RATE", "Qfff", "TimeUS,R,P,Y"));
+        new.extend(rec(1, 1_000_000, &f32s(&[0.25, -0.5, 0.125])));
+        new.extend(rec(2, 1_000_000, &f32s(&[10.0, 0.0, 0.0])));
+        let s = samples(new);
+        assert_eq!(values(&s, Field::RollSpeed), [10f64.to_radians()]);
+        assert_eq!(
+            values(&s, Field::Gyro0X),
+            [0.25],
+            "the IMU's own field stays"
+        );
     }
 
     #[test]

@@ -159,6 +159,11 @@ table! {
     DataFlash "RATE"."R" => RollSpeed * DEG;
     DataFlash "RATE"."P" => PitchSpeed * DEG;
     DataFlash "RATE"."Y" => YawSpeed * DEG;
+    // Only in a log without RATE (DATAFLASH_FALLBACKS): the first IMU's rates, which
+    // are the body rates ATTITUDE sends.
+    DataFlash "IMU[0]"."GyrX" => RollSpeed * 1.0;
+    DataFlash "IMU[0]"."GyrY" => PitchSpeed * 1.0;
+    DataFlash "IMU[0]"."GyrZ" => YawSpeed * 1.0;
     DataFlash "CTUN"."ThO" => Throttle * 100.0;
     DataFlash "CTUN"."CRt" => Climb * 1.0;
     DataFlash "POS"."Lat" => Lat * 1.0;
@@ -442,10 +447,16 @@ pub fn bindings_named(format: Format, message: &str) -> Vec<(&'static str, Field
 }
 
 /// DataFlash bindings that fill their field only in a log that does not declare the
-/// message carrying it now: (message, key, that message). ArduCopter before 3.4 logged no
+/// message carrying it now: (message, key, field, that message). ArduCopter before 3.4 logged no
 /// POS; its CTUN.Alt is the inertial navigation's altitude above home, which POS's
-/// RelHomeAlt is since.
-pub const DATAFLASH_FALLBACKS: &[(&str, &str, &str)] = &[("CTUN", "Alt", "POS")];
+/// RelHomeAlt is since. Before about 3.4, and in logs whose bitmask leaves RATE out,
+/// the body rates are the first IMU's gyro (what ATTITUDE sends as rollspeed…).
+pub const DATAFLASH_FALLBACKS: &[(&str, &str, Field, &str)] = &[
+    ("CTUN", "Alt", Field::RelativeAlt, "POS"),
+    ("IMU[0]", "GyrX", Field::RollSpeed, "RATE"),
+    ("IMU[0]", "GyrY", Field::PitchSpeed, "RATE"),
+    ("IMU[0]", "GyrZ", Field::YawSpeed, "RATE"),
+];
 
 /// Older firmware's DataFlash names, as (old message, modern message). Before messages
 /// carried an instance column (ArduPilot 4.0 and earlier) a second sensor was a message
