@@ -139,6 +139,7 @@ impl Component {
             | F::GpsHAcc
             | F::GpsVAcc
             | F::GpsOffset
+            | F::GpsFixSinceArmed
             | F::GpsPresent
             | F::GpsEnabled
             | F::GpsHealthy

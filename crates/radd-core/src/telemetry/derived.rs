@@ -18,6 +18,7 @@ pub const DERIVED: &[Field] = &[
     Field::AccelDisagreement,
     Field::GyroDisagreement,
     Field::GpsOffset,
+    Field::GpsFixSinceArmed,
     Field::MotorMax,
     Field::MotorSpread,
     Field::MotorTrimShift,
@@ -33,10 +34,14 @@ pub const DERIVED: &[Field] = &[
 /// values for a while than the whole log does.
 pub const FROM_EARLIER_ROWS: &[Field] = &[
     Field::CellSag,
+    Field::GpsFixSinceArmed,
     Field::ClipRate,
     Field::MotorTrimShift,
     Field::MotorTrimMotor,
 ];
+
+/// GPS_RAW_INT's fix type of a 3D fix (GPS_FIX_TYPE_3D_FIX); the better ones count higher.
+const GPS_3D_FIX: f64 = 3.0;
 
 /// ArduPilot's motor output range in microseconds (MOT_PWM_MIN/MAX defaults): outputs
 /// are shown as a share of it.
@@ -69,6 +74,8 @@ pub struct Deriver {
     /// it, and after a reboot (perhaps on another pack), nothing is per cell.
     cells: Option<u8>,
     trim: MotorTrim,
+    /// The GPS has had a 3D fix since the vehicle armed.
+    gps_fixed: bool,
 }
 
 /// Seconds of flight the pack's voltage-against-current fit remembers: long enough to
@@ -452,6 +459,18 @@ impl Deriver {
             _ if !flying => self.trim = MotorTrim::default(),
             _ => {}
         }
+        match row.armed {
+            Some(true) => {
+                self.gps_fixed |= row.get(Field::FixType).is_some_and(|f| f >= GPS_3D_FIX);
+                set(
+                    row,
+                    Field::GpsFixSinceArmed,
+                    if self.gps_fixed { 1.0 } else { 0.0 },
+                );
+            }
+            Some(false) => self.gps_fixed = false,
+            None => {}
+        }
         if row.armed == Some(true) && self.cells.is_none() {
             self.cells = cells.filter(|c| *c > 0);
         }
@@ -728,6 +747,36 @@ mod tests {
             idle.get(Field::MotorSpread),
             None,
             "an output at 0 is not driven"
+        );
+    }
+
+    #[test]
+    fn a_gps_fix_counts_from_arming_to_disarming() {
+        let mut d = Deriver::default();
+        let mut fixed = |armed: Option<bool>, fix: Option<f64>| {
+            let mut r = row(0.0, &[]);
+            r.armed = armed;
+            if let Some(f) = fix {
+                r.set(Field::FixType, f);
+            }
+            d.derive(&mut r, None, None, None);
+            r.get(Field::GpsFixSinceArmed)
+        };
+        assert_eq!(
+            fixed(Some(true), Some(1.0)),
+            Some(0.0),
+            "armed without a fix"
+        );
+        assert_eq!(fixed(Some(true), None), Some(0.0), "no GPS reading yet");
+        assert_eq!(fixed(Some(true), Some(3.0)), Some(1.0));
+        assert_eq!(fixed(Some(true), Some(0.0)), Some(1.0), "the fix lost");
+        assert_eq!(fixed(None, Some(0.0)), None, "armed state unknown");
+        assert_eq!(fixed(Some(true), None), Some(1.0), "still the same flight");
+        assert_eq!(fixed(Some(false), Some(6.0)), None, "disarmed");
+        assert_eq!(
+            fixed(Some(true), Some(1.0)),
+            Some(0.0),
+            "armed again, no fix since"
         );
     }
 

@@ -163,6 +163,7 @@ fields! {
     PitchError = "pitch_error", "rad", Mean, "pitch minus the autopilot's desired pitch (derived)";
     AccelDisagreement = "accel_disagreement", "m/s/s", Last, "largest distance between the acceleration vectors of two IMUs that report (derived)";
     GyroDisagreement = "gyro_disagreement", "rad/s", Last, "largest distance between the rotation-rate vectors of two IMUs that report (derived)";
+    GpsFixSinceArmed = "gps_fix_since_armed", "bool", Last, "1 once the GPS has had a 3D fix since the vehicle armed, 0 before (derived): a vehicle armed without a fix (indoors, in a mode that needs none) has no fix to lose";
     GpsOffset = "gps_offset", "m", Last, "distance from the raw GPS 1 position to the fused one, with a 3D fix (derived)";
     MotorMax = "motor_max", "%", Mean, "highest motor output, as a share of 1000-2000 us, while armed (derived; the motors from the frame or SERVOn_FUNCTION)";
     MotorSpread = "motor_spread", "%", Mean, "highest minus lowest motor output, as a share of 1000-2000 us, while armed (derived)";

@@ -258,14 +258,21 @@ fn heartbeat_gap_and_guards() {
     r.set(Field::BaroHealthy, 1.0);
     assert!(ids(&r, &set).is_empty());
 
-    // Satellites and fix only once armed.
+    // Satellites and fix only once armed, and once the GPS has had a fix since.
     r.set(Field::SatellitesVisible, 5.0);
     r.set(Field::FixType, 2.0);
+    r.set(Field::GpsFixSinceArmed, 1.0);
     r.armed = Some(false);
     assert!(ids(&r, &set).is_empty());
     r.armed = None;
     assert!(ids(&r, &set).is_empty(), "armed state unknown: not checked");
     r.armed = Some(true);
+    r.set(Field::GpsFixSinceArmed, 0.0);
+    assert!(
+        ids(&r, &set).is_empty(),
+        "armed without ever having a fix: no fix lost"
+    );
+    r.set(Field::GpsFixSinceArmed, 1.0);
     assert_eq!(
         ids(&r, &set),
         vec!["domain.gps-satellites", "domain.gps-3d-fix"]
