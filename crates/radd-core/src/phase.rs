@@ -54,6 +54,30 @@ pub struct PhaseTracker {
     seen_ground: bool,
 }
 
+/// Whether in this flight mode the pilot's sticks command the attitude (or its rate)
+/// rather than the autopilot: ArduCopter's STABILIZE, ACRO, ALT_HOLD, SPORT, DRIFT,
+/// FLIP, POSHOLD, AUTOTUNE (whose twitches are on purpose) and TURTLE; ArduSub's and
+/// ArduPlane's manual and stabilised modes. A take-off flown in one of them is piloted
+/// though it is the TAKEOFF phase.
+pub fn pilot_commands_attitude(mode: &str) -> bool {
+    matches!(
+        mode,
+        "STABILIZE"
+            | "ACRO"
+            | "ALT_HOLD"
+            | "SPORT"
+            | "DRIFT"
+            | "FLIP"
+            | "POSHOLD"
+            | "AUTOTUNE"
+            | "TURTLE"
+            | "MANUAL"
+            | "FBWA"
+            | "FBWB"
+            | "TRAINING"
+    )
+}
+
 fn is_return_mode(mode: &str) -> bool {
     matches!(mode, "RTL" | "SMART_RTL" | "AUTO_RTL" | "QRTL")
 }

@@ -274,7 +274,7 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
                 continue;
             }
             out.violations
-                .extend(test_rule(rules, c.rule, x, None, true, row.phase));
+                .extend(test_rule(rules, c.rule, x, None, true, row));
         }
     }
     for c in &phase.fields {
@@ -291,7 +291,7 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
                     || (c.strict & HI_STRICT != 0 && x == c.hi)));
         if broken {
             out.violations
-                .extend(test_rule(rules, c.rule, x, None, true, row.phase));
+                .extend(test_rule(rules, c.rule, x, None, true, row));
         }
     }
     for c in &phase.others {
@@ -304,7 +304,7 @@ pub(super) fn check(rules: &[Rule], plan: &Plan, row: &Row) -> RowCheck {
             continue;
         };
         out.violations
-            .extend(test_rule(rules, c.rule, x, request, answered, row.phase));
+            .extend(test_rule(rules, c.rule, x, request, answered, row));
     }
     out.not_checked = not_checked;
     out.checked = phase.plain.len() + phase.fields.len() + phase.others.len() - not_checked;
@@ -320,7 +320,7 @@ fn test_rule(
     x: f64,
     request: Option<&str>,
     answered: bool,
-    phase: Phase,
+    row: &Row,
 ) -> Option<Violation> {
     let rule = &rules[index as usize];
     let (bound, distance, direction) = rule.condition.test(x)?;
@@ -333,7 +333,7 @@ fn test_rule(
         direction,
         request,
         answered,
-        rule.at_once.holds_in(phase),
+        rule.at_once.holds_in(row.phase, row.mode.as_deref()),
     ))
 }
 
@@ -459,6 +459,16 @@ domain = { by = "test", why = "test" }
         ] {
             row.phase = phase;
             assert_eq!(at_once(&row), [wanted], "{phase:?}");
+        }
+        // A phase the rule names, but flown by hand: the pilot's sticks command the
+        // attitude, and the window judges.
+        row.phase = Phase::OnMission;
+        row.mode = Some("AUTO".into());
+        assert_eq!(at_once(&row), [true]);
+        for mode in ["STABILIZE", "ALT_HOLD", "ACRO"] {
+            row.phase = Phase::Landing;
+            row.mode = Some(mode.into());
+            assert_eq!(at_once(&row), [false], "{mode}");
         }
     }
 

@@ -46,19 +46,23 @@ pub enum AtOnce {
     Never,
     /// In every phase.
     Always,
-    /// In these phases; in the others it waits for the window. For evidence that means a
-    /// fault only where the autopilot flies the vehicle: a pilot's stick may command what
-    /// the autopilot would not.
+    /// In these phases, while the autopilot flies the attitude; in the others, and in a
+    /// mode where the pilot's sticks command it (a take-off flown by hand), it waits for
+    /// the window. For evidence that means a fault only where the autopilot flies the
+    /// vehicle: a pilot's stick may command what the autopilot would not.
     In(Vec<Phase>),
 }
 
 impl AtOnce {
-    /// Whether a row of `phase` that breaks the rule raises its alert at once.
-    pub fn holds_in(&self, phase: Phase) -> bool {
+    /// Whether a row of `phase`, flown in `mode`, that breaks the rule raises its alert
+    /// at once.
+    pub fn holds_in(&self, phase: Phase, mode: Option<&str>) -> bool {
         match self {
             AtOnce::Never => false,
             AtOnce::Always => true,
-            AtOnce::In(phases) => phases.contains(&phase),
+            AtOnce::In(phases) => {
+                phases.contains(&phase) && !mode.is_some_and(crate::phase::pilot_commands_attitude)
+            }
         }
     }
 }
