@@ -107,6 +107,8 @@ struct MsgFormat {
     plans: Vec<Option<Plan>>,
     /// Whether the mapping table or a special handler wants this type at all.
     wanted: bool,
+    /// A record of this type has been read.
+    written: bool,
 }
 
 /// What the mapping table takes from one message type (and instance), by column index.
@@ -801,14 +803,6 @@ impl<R: Read> DataFlashReader<R> {
                 if name == "MISE" {
                     self.has_mise = true;
                 }
-                if mapping::DATAFLASH_FALLBACKS
-                    .iter()
-                    .any(|&(_, _, _, by)| by == name)
-                {
-                    for f in self.formats.iter_mut().flatten() {
-                        f.plans.clear();
-                    }
-                }
                 // Units the log declared before this FMT was redefined no longer apply.
                 f.plans.clear();
                 self.formats[new_ty as usize] = Some(f);
@@ -896,7 +890,11 @@ impl<R: Read> DataFlashReader<R> {
                         m == message
                             && k == column
                             && f == field
-                            && self.formats.iter().flatten().any(|f| f.name == by)
+                            && self
+                                .formats
+                                .iter()
+                                .flatten()
+                                .any(|f| f.name == by && f.written)
                     });
                     if key == column && !superseded {
                         plan.values.push((i, field, scale));
@@ -920,7 +918,30 @@ impl<R: Read> DataFlashReader<R> {
         f.plans[instance] = Some(plan);
     }
 
+    /// Marks a type as written. The first record of a message that takes a field over
+    /// from a fallback ([`mapping::DATAFLASH_FALLBACKS`]) has every mapping resolved
+    /// again: a log can declare a message (older firmware wrote every FMT at its start)
+    /// that its logging bitmask never writes.
+    fn note_written(&mut self, ty: u8) {
+        let Some(f) = self.formats[ty as usize].as_mut() else {
+            return;
+        };
+        if f.written {
+            return;
+        }
+        f.written = true;
+        let takes_over = mapping::DATAFLASH_FALLBACKS
+            .iter()
+            .any(|&(_, _, _, by)| by == f.name);
+        if takes_over {
+            for f in self.formats.iter_mut().flatten() {
+                f.plans.clear();
+            }
+        }
+    }
+
     fn decode_data(&mut self, ty: u8, start: usize, len: usize) {
+        self.note_written(ty);
         let Some(fmt) = self.formats[ty as usize].as_ref() else {
             return;
         };
@@ -1281,6 +1302,7 @@ fn build_format(
         special,
         plans: Vec::new(),
         wanted,
+        written: false,
     };
     (f, computed)
 }
@@ -1587,23 +1609,31 @@ mod tests {
     }
 
     #[test]
-    fn ctun_gives_the_altitude_only_to_a_log_without_pos() {
+    fn ctun_gives_the_altitude_only_where_the_log_writes_no_pos() {
         let mut log = Vec::new();
         log.extend(fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt"));
         log.extend(fmt(2, "POS", "Qf", "TimeUS,RelHomeAlt"));
         log.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
         log.extend(rec(2, 1_000_000, &f32s(&[8.5])));
         log.extend(rec(1, 1_200_000, &f32s(&[10.0, 9.1])));
-        assert_eq!(values(&samples(log), Field::RelativeAlt), [8.5]);
+        // CTUN's altitude until the log's first POS record, POS's from then on.
+        assert_eq!(values(&samples(log), Field::RelativeAlt), [9.0, 8.5]);
         let mut old = Vec::new();
         old.extend(fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt"));
         old.extend(fmt(3, "MSG", "QZ", "TimeUS,Message"));
         old.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
         assert_eq!(values(&samples(old), Field::RelativeAlt), [9.0]);
+        // POS declared (ArduCopter 3.4 wrote every FMT at the start) but never written.
+        let mut unwritten = Vec::new();
+        unwritten.extend(fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt"));
+        unwritten.extend(fmt(2, "POS", "Qf", "TimeUS,RelHomeAlt"));
+        unwritten.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
+        unwritten.extend(rec(1, 1_200_000, &f32s(&[10.0, 9.5])));
+        assert_eq!(values(&samples(unwritten), Field::RelativeAlt), [9.0, 9.5]);
     }
 
     #[test]
-    fn the_first_imus_gyro_gives_the_body_rates_only_to_a_log_without_rate() {
+    fn the_first_imus_gyro_gives_the_body_rates_only_where_the_log_writes_no_rate() {
         let imu = |log: &mut Vec<u8>| {
             log.extend(fmt(1, "IMU", "Qfff", "TimeUS,GyrX,GyrY,GyrZ"));
             log.extend(fmt(3, "MSG", "QZ", "TimeUS,Message"));
@@ -1620,11 +1650,16 @@ mod tests {
         new.extend(fmt(2, "RATE", "Qfff", "TimeUS,R,P,Y"));
         new.extend(rec(1, 1_000_000, &f32s(&[0.25, -0.5, 0.125])));
         new.extend(rec(2, 1_000_000, &f32s(&[10.0, 0.0, 0.0])));
+        new.extend(rec(1, 1_200_000, &f32s(&[0.25, -0.5, 0.125])));
         let s = samples(new);
-        assert_eq!(values(&s, Field::RollSpeed), [10f64.to_radians()]);
+        assert_eq!(
+            values(&s, Field::RollSpeed),
+            [0.25, 10f64.to_radians()],
+            "the gyro's until the log's first RATE record, RATE's from then on"
+        );
         assert_eq!(
             values(&s, Field::Gyro0X),
-            [0.25],
+            [0.25, 0.25],
             "the IMU's own field stays"
         );
     }

@@ -159,7 +159,7 @@ table! {
     DataFlash "RATE"."R" => RollSpeed * DEG;
     DataFlash "RATE"."P" => PitchSpeed * DEG;
     DataFlash "RATE"."Y" => YawSpeed * DEG;
-    // Only in a log without RATE (DATAFLASH_FALLBACKS): the first IMU's rates, which
+    // Only where the log writes no RATE (DATAFLASH_FALLBACKS): the first IMU's rates, which
     // are the body rates ATTITUDE sends.
     DataFlash "IMU[0]"."GyrX" => RollSpeed * 1.0;
     DataFlash "IMU[0]"."GyrY" => PitchSpeed * 1.0;
@@ -170,7 +170,8 @@ table! {
     DataFlash "POS"."Lng" => Lon * 1.0;
     DataFlash "POS"."Alt" => AltMsl * 1.0;
     DataFlash "POS"."RelHomeAlt" => RelativeAlt * 1.0;
-    // Only in a log without POS (DATAFLASH_FALLBACKS): ArduCopter 3.3 and earlier.
+    // Only where the log writes no POS (DATAFLASH_FALLBACKS): ArduCopter 3.3 and
+    // earlier, or a logging bitmask without it.
     DataFlash "CTUN"."Alt" => RelativeAlt * 1.0;
     DataFlash "XKF1[0]"."VN" => Vx * 1.0;
     DataFlash "XKF1[0]"."VE" => Vy * 1.0;
@@ -446,7 +447,7 @@ pub fn bindings_named(format: Format, message: &str) -> Vec<(&'static str, Field
         .collect()
 }
 
-/// DataFlash bindings that fill their field only in a log that does not declare the
+/// DataFlash bindings that fill their field only until the log writes a record of the
 /// message carrying it now: (message, key, field, that message). ArduCopter before 3.4 logged no
 /// POS; its CTUN.Alt is the inertial navigation's altitude above home, which POS's
 /// RelHomeAlt is since. Before about 3.4, and in logs whose bitmask leaves RATE out,
@@ -491,6 +492,7 @@ const DATAFLASH_OLD_MESSAGES: &[(&str, &str)] = &[
 /// The (message, column) the table names for a column of a DataFlash log, which may be
 /// of older firmware: its messages as `DATAFLASH_OLD_MESSAGES` says, RCOU's `Ch1`/`Chan1`
 /// as `C1` (ArduCopter 3.4 and earlier), CTUN's `ThrOut` as `ThO` (3.3 and earlier),
+/// POS's `RelAlt` as `RelHomeAlt` (3.4–3.6),
 /// and the one VIBE record of ArduCopter 3.3–4.0, whose `Clip0`…`Clip2` are the clip
 /// counts of IMUs 0–2, as the `Clip` of `VIBE[0]`…`VIBE[2]`.
 pub fn dataflash_modern_name(message: &str, column: &str) -> (String, String) {
@@ -509,6 +511,7 @@ pub fn dataflash_modern_name(message: &str, column: &str) -> (String, String) {
     let column = match (message, column) {
         ("RCOU", c) => rcou_output(c).map_or_else(|| c.to_string(), |n| format!("C{n}")),
         ("CTUN", "ThrOut") => "ThO".to_string(),
+        ("POS", "RelAlt") => "RelHomeAlt".to_string(),
         (_, c) => c.to_string(),
     };
     (modern.to_string(), column)
@@ -1059,6 +1062,7 @@ mod tests {
         assert_eq!(modern("RCOU", "Ch12"), ("RCOU".into(), "C12".into()));
         assert_eq!(modern("RCOU", "Chan3"), ("RCOU".into(), "C3".into()));
         assert_eq!(modern("RCOU", "C3"), ("RCOU".into(), "C3".into()));
+        assert_eq!(modern("POS", "RelAlt"), ("POS".into(), "RelHomeAlt".into()));
         assert_eq!(modern("IMU2", "AccZ"), ("IMU[1]".into(), "AccZ".into()));
         assert_eq!(modern("VIBE", "Clip2"), ("VIBE[2]".into(), "Clip".into()));
         assert_eq!(modern("VIBE", "VibeX"), ("VIBE[0]".into(), "VibeX".into()));
