@@ -83,7 +83,7 @@ fn source(format: Format, field: Field) -> String {
                 format == Format::DataFlash && m == b.message && k == b.key && f == b.field
             });
             if let Some((_, _, _, by)) = superseded {
-                line.push_str(&format!(" (where the log writes no {by})"));
+                line.push_str(&format!(" (where the log has no {by})"));
             }
             line
         })

@@ -33,7 +33,7 @@ const FMT_TYPE: u8 = 0x80;
 /// FMT's own layout: type u8, length u8, name char[4], format char[16], columns char[64].
 const FMT_LEN: usize = 89;
 /// Samples of untimed records held for the first timed one (a log's parameters, modes
-/// and events before it: a few hundred); past this they are given at boot.
+/// and events before it: a few hundred); past this they are given at once, at boot.
 const MAX_UNTIMED: usize = 10_000;
 /// A record's length is one byte: nothing is longer.
 const MAX_RECORD: usize = 255;
@@ -57,8 +57,8 @@ struct Column {
 
 /// Integer columns whose scale the log says only in FMTU, which ArduPilot writes since
 /// about 2017 (ArduCopter 3.5): before it they were stored in these scales (ArduCopter
-/// 3.2–3.4's `Log_Write_Control_Tuning` and `Log_Write_Current`, which also wrote
-/// CTUN's throttles as floats 0..1 from 3.4 on: a float column is read as stored).
+/// 3.2–3.4's `Log_Write_Control_Tuning` and `Log_Write_Current`; later 3.3 builds and
+/// 3.4 wrote CTUN's throttle as a float 0..1, and a float column is read as stored).
 const STORED_SCALES: &[(&str, &str, f64)] = &[
     ("CTUN", "ThrOut", 1e-3),
     ("CTUN", "ThrIn", 1e-3),
@@ -886,15 +886,16 @@ impl<R: Read> DataFlashReader<R> {
             for (i, c) in f.columns.iter().enumerate() {
                 let (message, column) = mapping::dataflash_modern_name(&name, &c.name);
                 for (key, field, scale) in mapping::bindings_named(Format::DataFlash, &message) {
+                    // A log that declares its units declares what it writes; older firmware
+                    // declared every message at the log's start, also those its bitmask
+                    // never wrote, and there only a record says the message is there.
                     let superseded = mapping::DATAFLASH_FALLBACKS.iter().any(|&(m, k, f, by)| {
                         m == message
                             && k == column
                             && f == field
-                            && self
-                                .formats
-                                .iter()
-                                .flatten()
-                                .any(|f| f.name == by && f.written)
+                            && self.formats.iter().flatten().any(|f| {
+                                f.name == by && (f.written || self.declared == Declared::Units)
+                            })
                     });
                     if key == column && !superseded {
                         plan.values.push((i, field, scale));
@@ -920,8 +921,8 @@ impl<R: Read> DataFlashReader<R> {
 
     /// Marks a type as written. The first record of a message that takes a field over
     /// from a fallback ([`mapping::DATAFLASH_FALLBACKS`]) has every mapping resolved
-    /// again: a log can declare a message (older firmware wrote every FMT at its start)
-    /// that its logging bitmask never writes.
+    /// again: a log of older firmware declares messages (every FMT at its start) that
+    /// its logging bitmask never writes.
     fn note_written(&mut self, ty: u8) {
         let Some(f) = self.formats[ty as usize].as_mut() else {
             return;
@@ -1202,9 +1203,12 @@ impl<R: Read> DataFlashReader<R> {
                 }
             }
         }
-        if !timed && self.last_t.is_none() && self.untimed.len() < MAX_UNTIMED {
+        if !timed && self.last_t.is_none() {
             self.untimed.append(&mut samples);
-            return;
+            if self.untimed.len() < MAX_UNTIMED {
+                return;
+            }
+            samples = std::mem::take(&mut self.untimed);
         }
         if !samples.is_empty() {
             // A type's FMTU comes before its first record, so a log that declares units
@@ -1565,6 +1569,30 @@ mod tests {
     }
 
     #[test]
+    fn untimed_records_before_the_first_timed_one_are_given_with_it() {
+        // ArduCopter 3.3 writes EV and MODE without a time column; a log that starts
+        // with them (armed as the log began) has no row at boot for them.
+        let mut log = Vec::new();
+        log.extend(fmt(1, "EV", "B", "Id"));
+        log.extend(fmt(2, "MODE", "Mh", "Mode,ThrCrs"));
+        log.extend(fmt(3, "CTUN", "Iff", "TimeMS,DAlt,Alt"));
+        log.extend([HEAD1, HEAD2, 2, 2, 0, 1]);
+        log.extend([HEAD1, HEAD2, 1, 10]);
+        log.extend(rec_ms(3, 14_600, &f32s(&[0.0, 0.0])));
+        let s = samples(log);
+        assert!(!s.is_empty());
+        assert!(
+            s.iter().all(|(t, _)| *t == 14.6),
+            "every sample at the first timed record: {s:?}"
+        );
+        assert!(s.iter().any(|(_, x)| matches!(x, Sample::Armed(true, _))));
+        assert!(
+            s.iter()
+                .any(|(_, x)| matches!(x, Sample::Mode(m) if m == "ALT_HOLD"))
+        );
+    }
+
+    #[test]
     fn the_estimator_the_autopilot_flies_on_fills_the_row() {
         // EKF2 and EKF3 both running (ArduCopter 3.6–4.x with both enabled): their test
         // ratios interleaved would be neither's.
@@ -1630,6 +1658,18 @@ mod tests {
         unwritten.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
         unwritten.extend(rec(1, 1_200_000, &f32s(&[10.0, 9.5])));
         assert_eq!(values(&samples(unwritten), Field::RelativeAlt), [9.0, 9.5]);
+        // A log that declares its units (FMTU) declares what it writes: POS from the start.
+        let mut declared = Vec::new();
+        declared.extend(fmt(7, "FMTU", "QBNN", "TimeUS,FmtType,UnitIds,MultIds"));
+        declared.extend(fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt"));
+        declared.extend(fmt(2, "POS", "Qf", "TimeUS,RelHomeAlt"));
+        let mut fmtu = vec![1u8];
+        fmtu.extend(b"smm".iter().copied().chain([0; 13]));
+        fmtu.extend(b"F00".iter().copied().chain([0; 13]));
+        declared.extend(rec(7, 500_000, &fmtu));
+        declared.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
+        declared.extend(rec(2, 1_000_000, &f32s(&[8.5])));
+        assert_eq!(values(&samples(declared), Field::RelativeAlt), [8.5]);
     }
 
     #[test]

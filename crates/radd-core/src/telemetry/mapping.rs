@@ -159,7 +159,7 @@ table! {
     DataFlash "RATE"."R" => RollSpeed * DEG;
     DataFlash "RATE"."P" => PitchSpeed * DEG;
     DataFlash "RATE"."Y" => YawSpeed * DEG;
-    // Only where the log writes no RATE (DATAFLASH_FALLBACKS): the first IMU's rates, which
+    // Only where the log has no RATE (DATAFLASH_FALLBACKS): the first IMU's rates, which
     // are the body rates ATTITUDE sends.
     DataFlash "IMU[0]"."GyrX" => RollSpeed * 1.0;
     DataFlash "IMU[0]"."GyrY" => PitchSpeed * 1.0;
@@ -170,7 +170,7 @@ table! {
     DataFlash "POS"."Lng" => Lon * 1.0;
     DataFlash "POS"."Alt" => AltMsl * 1.0;
     DataFlash "POS"."RelHomeAlt" => RelativeAlt * 1.0;
-    // Only where the log writes no POS (DATAFLASH_FALLBACKS): ArduCopter 3.3 and
+    // Only where the log has no POS (DATAFLASH_FALLBACKS): ArduCopter 3.3 and
     // earlier, or a logging bitmask without it.
     DataFlash "CTUN"."Alt" => RelativeAlt * 1.0;
     DataFlash "XKF1[0]"."VN" => Vx * 1.0;
@@ -447,11 +447,12 @@ pub fn bindings_named(format: Format, message: &str) -> Vec<(&'static str, Field
         .collect()
 }
 
-/// DataFlash bindings that fill their field only until the log writes a record of the
-/// message carrying it now: (message, key, field, that message). ArduCopter before 3.4 logged no
-/// POS; its CTUN.Alt is the inertial navigation's altitude above home, which POS's
-/// RelHomeAlt is since. Before about 3.4, and in logs whose bitmask leaves RATE out,
-/// the body rates are the first IMU's gyro (what ATTITUDE sends as rollspeed…).
+/// DataFlash bindings that fill their field only where the log lacks the message
+/// carrying it now (declared, in a log with FMTU; written, in one without): (message,
+/// key, field, that message). ArduCopter before 3.4
+/// logged no POS; its CTUN.Alt is the inertial navigation's altitude above home, which
+/// POS's RelHomeAlt is since. Before about 3.4, and in logs whose bitmask leaves RATE
+/// out, the body rates are the first IMU's gyro (what ATTITUDE sends as rollspeed…).
 pub const DATAFLASH_FALLBACKS: &[(&str, &str, Field, &str)] = &[
     ("CTUN", "Alt", Field::RelativeAlt, "POS"),
     ("IMU[0]", "GyrX", Field::RollSpeed, "RATE"),
@@ -462,7 +463,7 @@ pub const DATAFLASH_FALLBACKS: &[(&str, &str, Field, &str)] = &[
 /// Older firmware's DataFlash names, as (old message, modern message). Before messages
 /// carried an instance column (ArduPilot 4.0 and earlier) a second sensor was a message
 /// of its own (IMU2, BAR2, GPS2), and CURR held what BAT holds now. The estimator's
-/// records are EKF1… (ArduCopter 3.2–3.3), NKF1… (EKF2) or XKF1… (EKF3), core 0 unless
+/// records are EKF1… (ArduCopter 3.2–3.4), NKF1… (EKF2) or XKF1… (EKF3), core 0 unless
 /// an instance says otherwise; the row takes the one the autopilot flies on
 /// (`AHRS_EKF_TYPE`, [`ekf_family`]).
 const DATAFLASH_OLD_MESSAGES: &[(&str, &str)] = &[
@@ -490,11 +491,10 @@ const DATAFLASH_OLD_MESSAGES: &[(&str, &str)] = &[
 ];
 
 /// The (message, column) the table names for a column of a DataFlash log, which may be
-/// of older firmware: its messages as `DATAFLASH_OLD_MESSAGES` says, RCOU's `Ch1`/`Chan1`
-/// as `C1` (ArduCopter 3.4 and earlier), CTUN's `ThrOut` as `ThO` (3.3 and earlier),
-/// POS's `RelAlt` as `RelHomeAlt` (3.4–3.6),
-/// and the one VIBE record of ArduCopter 3.3–4.0, whose `Clip0`…`Clip2` are the clip
-/// counts of IMUs 0–2, as the `Clip` of `VIBE[0]`…`VIBE[2]`.
+/// of older firmware: its messages as `DATAFLASH_OLD_MESSAGES` says, RCOU's outputs as
+/// `C1`… ([`rcou_output`]), CTUN's `ThrOut` as `ThO` (3.3 and earlier), POS's `RelAlt`
+/// as `RelHomeAlt` (3.4–3.6), and the one VIBE record of ArduCopter 3.3–4.0, whose
+/// `Clip0`…`Clip2` are the clip counts of IMUs 0–2, as the `Clip` of `VIBE[0]`…`VIBE[2]`.
 pub fn dataflash_modern_name(message: &str, column: &str) -> (String, String) {
     if message == "VIBE" {
         if let Some(i @ ('0' | '1' | '2')) = column.strip_prefix("Clip").and_then(|n| {
@@ -518,7 +518,7 @@ pub fn dataflash_modern_name(message: &str, column: &str) -> (String, String) {
 }
 
 /// The output number (1-based) of an RCOU column: `C1` today, `Ch1` in ArduCopter
-/// 3.2–3.4, `Chan1` before.
+/// 3.2–3.4, `Chan1` in older logs still.
 pub fn rcou_output(column: &str) -> Option<usize> {
     ["C", "Ch", "Chan"]
         .into_iter()
@@ -531,12 +531,11 @@ pub fn rcou_output(column: &str) -> Option<usize> {
 /// EKF1), `NKF` (EKF2) or `XKF` (EKF3), for messages of the estimator's own (`XKF4`,
 /// `NKF1[0]`).
 pub fn ekf_family(message: &str) -> Option<&'static str> {
-    let family = ["EKF", "NKF", "XKF"].into_iter().find(|f| {
+    ["EKF", "NKF", "XKF"].into_iter().find(|f| {
         message
             .strip_prefix(f)
             .is_some_and(|rest| rest.starts_with(|c: char| c.is_ascii_digit()))
-    })?;
-    Some(family)
+    })
 }
 
 /// The estimator family the autopilot flies on, from `AHRS_EKF_TYPE` (1 EKF1, 2 EKF2,
