@@ -838,9 +838,7 @@ impl<R: Read> DataFlashReader<R> {
                 if let (Some(id), Some(c)) = (byte(&c1), c2.as_ref()) {
                     if let Some(m) = raw_number(c.kind, rec, c.offset) {
                         self.mults.insert(id, m);
-                        for f in self.formats.iter_mut().flatten() {
-                            f.plans.clear();
-                        }
+                        self.forget_plans();
                     }
                 }
             }
@@ -886,18 +884,7 @@ impl<R: Read> DataFlashReader<R> {
             for (i, c) in f.columns.iter().enumerate() {
                 let (message, column) = mapping::dataflash_modern_name(&name, &c.name);
                 for (key, field, scale) in mapping::bindings_named(Format::DataFlash, &message) {
-                    // A log that declares its units declares what it writes; older firmware
-                    // declared every message at the log's start, also those its bitmask
-                    // never wrote, and there only a record says the message is there.
-                    let superseded = mapping::DATAFLASH_FALLBACKS.iter().any(|&(m, k, f, by)| {
-                        m == message
-                            && k == column
-                            && f == field
-                            && self.formats.iter().flatten().any(|f| {
-                                f.name == by && (f.written || self.declared == Declared::Units)
-                            })
-                    });
-                    if key == column && !superseded {
+                    if key == column && !self.taken_over(&message, &column, field) {
                         plan.values.push((i, field, scale));
                     }
                 }
@@ -919,6 +906,23 @@ impl<R: Read> DataFlashReader<R> {
         f.plans[instance] = Some(plan);
     }
 
+    /// Whether a fallback binding ([`mapping::DATAFLASH_FALLBACKS`]) has given its field
+    /// over to the message that carries it now. A log that declares its units declares
+    /// what it writes; older firmware declared every message at the log's start, also
+    /// those its bitmask never wrote, and there only a record says the message is there.
+    fn taken_over(&self, message: &str, column: &str, field: Field) -> bool {
+        mapping::DATAFLASH_FALLBACKS.iter().any(|&(m, k, f, by)| {
+            m == message
+                && k == column
+                && f == field
+                && self
+                    .formats
+                    .iter()
+                    .flatten()
+                    .any(|f| f.name == by && (f.written || self.declared == Declared::Units))
+        })
+    }
+
     /// Marks a type as written. The first record of a message that takes a field over
     /// from a fallback ([`mapping::DATAFLASH_FALLBACKS`]) has every mapping resolved
     /// again: a log of older firmware declares messages (every FMT at its start) that
@@ -935,9 +939,15 @@ impl<R: Read> DataFlashReader<R> {
             .iter()
             .any(|&(_, _, _, by)| by == f.name);
         if takes_over {
-            for f in self.formats.iter_mut().flatten() {
-                f.plans.clear();
-            }
+            self.forget_plans();
+        }
+    }
+
+    /// Every type's mapping is resolved again at its next record: what decides it (a
+    /// multiplier, the estimator flown, a message that took a field over) has changed.
+    fn forget_plans(&mut self) {
+        for f in self.formats.iter_mut().flatten() {
+            f.plans.clear();
         }
     }
 
@@ -1114,9 +1124,7 @@ impl<R: Read> DataFlashReader<R> {
                         if let Some(family) = mapping::ekf_family_of_type(value) {
                             if self.ekf_flown != Some(family) {
                                 self.ekf_flown = Some(family);
-                                for f in self.formats.iter_mut().flatten() {
-                                    f.plans.clear();
-                                }
+                                self.forget_plans();
                             }
                         }
                     }

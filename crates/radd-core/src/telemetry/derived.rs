@@ -41,7 +41,7 @@ pub const FROM_EARLIER_ROWS: &[Field] = &[
 ];
 
 /// GPS_RAW_INT's fix type of a 3D fix (GPS_FIX_TYPE_3D_FIX); the better ones count higher.
-const GPS_3D_FIX: f64 = 3.0;
+pub const GPS_3D_FIX: f64 = 3.0;
 
 /// ArduPilot's motor output range in microseconds (MOT_PWM_MIN/MAX defaults): outputs
 /// are shown as a share of it.
@@ -552,7 +552,7 @@ fn set(row: &mut Row, field: Field, v: f64) {
 
 /// Distance from the raw GPS position to the fused one, with a 3D fix and both known.
 fn gps_offset(row: &Row) -> Option<f64> {
-    if !row.get(Field::FixType).is_some_and(|f| f >= 3.0) {
+    if !row.get(Field::FixType).is_some_and(|f| f >= GPS_3D_FIX) {
         return None;
     }
     let (glat, glon) = (row.get(Field::GpsLat)?, row.get(Field::GpsLon)?);

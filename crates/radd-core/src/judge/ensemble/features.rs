@@ -302,7 +302,10 @@ impl FeatureState {
             }
             Feature::GpsDisagreement => {
                 const M_PER_DEG: f64 = 111_320.0;
-                if row.get(Field::FixType).is_some_and(|f| f < 3.0) {
+                if row
+                    .get(Field::FixType)
+                    .is_some_and(|f| f < derived::GPS_3D_FIX)
+                {
                     return Err(Unavailable::NoGpsFix);
                 }
                 let (lat, lon) = (need(row, Field::Lat)?, need(row, Field::Lon)?);
