@@ -109,6 +109,20 @@ struct MsgFormat {
     wanted: bool,
     /// A record of this type has been read.
     written: bool,
+    /// The FMT's declared length when its format string lays the record out otherwise:
+    /// which of the two the records follow is read from the first of them.
+    disputed: Option<DisputedLength>,
+}
+
+/// An FMT whose length and format string disagree. A writer's format string can miss a
+/// column its record carries (ArduCopter 3.4 writes BAR3 as the 33-byte BARO record and
+/// describes it as "QffcfI", 29 bytes), and a damaged length byte can lie the other way.
+#[derive(Debug, Clone)]
+struct DisputedLength {
+    declared: usize,
+    /// Byte offset of the FMT record.
+    fmt_at: u64,
+    format: String,
 }
 
 /// What the mapping table takes from one message type (and instance), by column index.
@@ -619,6 +633,76 @@ impl<R: Read> DataFlashReader<R> {
         }
     }
 
+    /// Whether the FMT record at `avail`'s start defines the type of the record after it
+    /// (a log may declare a type just before its first record).
+    fn defines_next(&self, special: Special, avail: &[u8], len: usize) -> bool {
+        if special != Special::Fmt {
+            return false;
+        }
+        let defined = self.formats[FMT_TYPE as usize]
+            .as_ref()
+            .and_then(|f| f.columns.iter().find(|c| c.name == "Type"))
+            .and_then(|c| avail.get(c.offset));
+        matches!(
+            (avail.get(len..len + HEADER_LEN), defined),
+            (Some([HEAD1, HEAD2, next]), Some(defined)) if next == defined
+        )
+    }
+
+    /// Settles the length of a type whose FMT's length and format disagree, from its first
+    /// record, at the window's start: the declared length when the next record's header
+    /// follows it and not the format's, else the format's. Says once which it was.
+    fn settle_length(&mut self, ty: u8) {
+        let avail = &self.win.buf[self.win.start..self.win.end];
+        let Some((formatted, declared)) = self.formats[ty as usize]
+            .as_ref()
+            .and_then(|f| Some((f.len, f.disputed.as_ref()?.declared)))
+        else {
+            return;
+        };
+        let by_declared = self.header_at(avail, declared) && !self.header_at(avail, formatted);
+        let first_at = self.win.offset;
+        let Some(f) = self.formats[ty as usize].as_mut() else {
+            return;
+        };
+        let Some(d) = f.disputed.take() else {
+            return;
+        };
+        let how = if by_declared {
+            f.len = declared;
+            let fits = f
+                .columns
+                .iter()
+                .take_while(|c| c.offset + kind_size(c.kind).unwrap_or(0) <= declared)
+                .count();
+            let unread: Vec<String> = f.columns.drain(fits..).map(|c| c.name).collect();
+            f.time = f.time.filter(|&i| i < fits);
+            f.instance = f.instance.filter(|&i| i < fits);
+            f.plans.clear();
+            if unread.is_empty() {
+                format!(
+                    "its records are {declared} bytes apart (the first at byte {first_at}): the format's columns are read from the start of each, the {} bytes after them are not",
+                    declared - formatted
+                )
+            } else {
+                format!(
+                    "its records are {declared} bytes apart (the first at byte {first_at}): the columns that do not fit ({}) are not read",
+                    unread.join(", ")
+                )
+            }
+        } else {
+            format!(
+                "its records are {formatted} bytes apart, as the format lays them out (the first at byte {first_at})"
+            )
+        };
+        let what = format!(
+            "FMT for {} (type {ty}) declares {declared} bytes but its format \"{}\" needs {formatted}; {how}",
+            f.name, d.format
+        );
+        let ev = self.problem(d.fmt_at, what);
+        self.pending.push_back(ev);
+    }
+
     fn next_inner(&mut self) -> io::Result<()> {
         while self.pending.is_empty() && !self.finished {
             self.win.fill(LOOKAHEAD + HEADER_LEN)?;
@@ -640,9 +724,9 @@ impl<R: Read> DataFlashReader<R> {
                 continue;
             }
             let ty = avail[2];
-            let Some((len, special)) = self.formats[ty as usize]
+            let Some((len, special, disputed)) = self.formats[ty as usize]
                 .as_ref()
-                .map(|f| (f.len, f.special))
+                .map(|f| (f.len, f.special, f.disputed.is_some()))
             else {
                 self.begin_junk(Some(format!("record type {ty} has no FMT")));
                 self.win.consume(1);
@@ -654,7 +738,12 @@ impl<R: Read> DataFlashReader<R> {
                 }
                 continue;
             }
-            let next_is_header = self.header_at(avail, len);
+            if disputed && self.junk_from.is_none() {
+                self.settle_length(ty);
+                continue;
+            }
+            let next_is_header =
+                self.header_at(avail, len) || self.defines_next(special, avail, len);
             // After lost alignment a header could be a coincidence inside data: believe it
             // only when the next record starts right after it.
             if self.junk_from.is_some() && !next_is_header {
@@ -780,13 +869,11 @@ impl<R: Read> DataFlashReader<R> {
                 let (mut f, computed) = build_format(&name, declared as usize, &format, &columns);
                 if let Some(computed) = computed {
                     if computed != declared as usize {
-                        let ev = self.problem(
-                            at,
-                            format!(
-                                "FMT for {name} (type {new_ty}) declares {declared} bytes but its format \"{format}\" needs {computed}; reading its records as {computed} bytes"
-                            ),
-                        );
-                        self.pending.push_back(ev);
+                        f.disputed = Some(DisputedLength {
+                            declared: declared as usize,
+                            fmt_at: at,
+                            format: format.clone(),
+                        });
                     }
                 } else {
                     let ev = self.problem(at, format!("FMT for {name} (type {new_ty}) has format \"{format}\" with a type radd does not know; its records are skipped undecoded"));
@@ -1315,6 +1402,7 @@ fn build_format(
         plans: Vec::new(),
         wanted,
         written: false,
+        disputed: None,
     };
     (f, computed)
 }
@@ -1403,8 +1491,6 @@ mod tests {
 
     #[test]
     fn a_log_that_declares_no_units_is_told_so_once_at_its_first_flight_data() {
-        // A record is known to be aligned when a record of a known type follows it: the
-        // last FMT is followed by the types the others defined.
         let mut log = fmt(7, "FMTU", "QBNN", "TimeUS,FmtType,UnitIds,MultIds");
         log.extend(fmt(6, "CTUN", "Qff", "TimeUS,ThO,CRt"));
         log.extend(fmt(1, "MSG", "QZ", "TimeUS,Message"));
@@ -1642,6 +1728,96 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_record_right_after_the_fmt_of_its_type_is_read_as_aligned() {
+        let mut log = fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt");
+        log.extend(rec(1, 1_000_000, &f32s(&[10.0, 9.0])));
+        log.extend(fmt(2, "MSG", "QZ", "TimeUS,Message"));
+        log.extend(rec(2, 1_100_000, &[b'h'; 64]));
+        log.extend(rec(1, 1_200_000, &f32s(&[10.0, 9.5])));
+        assert_eq!(values(&samples(log), Field::RelativeAlt), [9.0, 9.5]);
+    }
+
+    #[test]
+    fn records_are_as_far_apart_as_the_next_header_when_their_fmt_disagrees_with_itself() {
+        let ctun_fmt = |declared: u8| {
+            let mut f = fmt(1, "CTUN", "Qff", "TimeUS,DAlt,Alt");
+            f[4] = declared;
+            f
+        };
+        let log_of = |declared: u8, records: &[Vec<u8>]| {
+            let mut log = fmt(2, "MSG", "QZ", "TimeUS,Message");
+            let fmt_at = log.len() as u64;
+            log.extend(ctun_fmt(declared));
+            let first_at = log.len() as u64;
+            for r in records {
+                log.extend(r);
+            }
+            (log, fmt_at, first_at)
+        };
+        let altitudes = |log: Vec<u8>| {
+            let mut r = DataFlashReader::new("synthetic".into(), io::Cursor::new(log));
+            let mut out = Vec::new();
+            while let Some(ev) = r.next_event() {
+                if let Event::Samples { samples, .. } = ev {
+                    out.extend(samples.into_iter().filter_map(|s| match s {
+                        Sample::Value(Field::RelativeAlt, v) => Some(v),
+                        _ => None,
+                    }));
+                }
+            }
+            out
+        };
+        let said = |log: Vec<u8>| -> Vec<(Location, String)> {
+            problems(log)
+                .into_iter()
+                .filter(|(_, w)| w != NO_UNITS)
+                .collect()
+        };
+        // ArduCopter 3.4 describes BAR3, which it writes as the longer BARO record, without
+        // BARO's last column: the records carry 4 bytes the format does not name.
+        let longer = |t_us: u64, alt: f32| {
+            let mut r = rec(1, t_us, &f32s(&[10.0, alt]));
+            r.extend([0; 4]);
+            r
+        };
+        let (log, fmt_at, first_at) = log_of(23, &[longer(1_000_000, 9.0), longer(1_200_000, 9.5)]);
+        assert_eq!(altitudes(log.clone()), [9.0, 9.5]);
+        let told = said(log);
+        assert_eq!(told.len(), 1, "{told:?}");
+        assert_eq!(told[0].0, Location::Byte(fmt_at));
+        assert!(
+            told[0].1.contains("declares 23 bytes")
+                && told[0].1.contains("needs 19")
+                && told[0]
+                    .1
+                    .contains(&format!("23 bytes apart (the first at byte {first_at})")),
+            "{}",
+            told[0].1
+        );
+        // A length byte that lies: the records are laid out as the format says.
+        let plain = |t_us: u64, alt: f32| rec(1, t_us, &f32s(&[10.0, alt]));
+        let (log, fmt_at, _) = log_of(23, &[plain(1_000_000, 9.0), plain(1_200_000, 9.5)]);
+        assert_eq!(altitudes(log.clone()), [9.0, 9.5]);
+        let told = said(log);
+        assert_eq!(told.len(), 1, "{told:?}");
+        assert_eq!(told[0].0, Location::Byte(fmt_at));
+        assert!(
+            told[0].1.contains("as the format lays them out"),
+            "{}",
+            told[0].1
+        );
+        // Records shorter than their format: the columns past their end are not read.
+        let shorter = |t_us: u64| rec(1, t_us, &f32s(&[10.0]));
+        let (log, _, _) = log_of(15, &[shorter(1_000_000), shorter(1_200_000)]);
+        assert!(altitudes(log.clone()).is_empty());
+        let told = said(log);
+        assert!(told[0].1.contains("do not fit (Alt)"), "{told:?}");
+        // A type declared and never written: nothing to say.
+        let (log, _, _) = log_of(23, &[]);
+        assert_eq!(said(log), []);
     }
 
     #[test]
