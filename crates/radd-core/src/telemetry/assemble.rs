@@ -565,12 +565,17 @@ impl Assembler {
                 self.release(true, out);
             }
             Tick::JumpedAhead { seconds } => {
+                // A DataFlash log between flights jumps ahead at every record it wrote
+                // (a parameter set, a message): one line says what, the summary how often.
+                if self.stats.jumps == 0 {
+                    self.notices.push(Notice::Clock(format!(
+                        "the vehicle's clock jumped {seconds:.1} s ahead, to {:.1} s: nothing between was received or logged; further jumps are counted in the summary",
+                        self.clock.now().unwrap_or(0.0)
+                    )));
+                }
                 self.stats.jumps += 1;
                 self.flush(out);
                 self.mark_gap();
-                self.notices.push(Notice::Clock(format!(
-                    "the vehicle's clock jumped {seconds:.1} s ahead: data between is missing"
-                )));
                 self.release(true, out);
             }
             Tick::Froze => {

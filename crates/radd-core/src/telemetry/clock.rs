@@ -161,8 +161,16 @@ impl Timeline {
                 };
             }
         }
+        // Without a second clock, a stretch in which the writer logged only now and then
+        // (a DataFlash log between flights: a parameter set, a message) runs ahead reading
+        // by reading: readings that keep going forward from a jump ahead confirm it as
+        // readings that agree do. A damaged stamp far ahead is followed by readings on the
+        // old timeline, not by later ones.
+        let quiet_stretch = |c: &Candidate| {
+            reference.is_none() && self.track.is_some_and(|t| c.first > t.last) && r >= c.track.last
+        };
         match self.candidate.as_mut() {
-            Some(c) if c.track.fits(r, reference, tol) => {
+            Some(c) if c.track.fits(r, reference, tol) || quiet_stretch(c) => {
                 c.track.advance(r, reference);
                 c.first = c.first.min(r);
                 c.count += 1;
@@ -645,6 +653,36 @@ mod tests {
                 from: None,
                 to: 5.0
             })
+        );
+    }
+
+    #[test]
+    fn without_a_reference_readings_that_keep_going_ahead_confirm_a_jump() {
+        // A DataFlash log between flights: a record every 30 s.
+        let mut tl = Timeline::new(Tolerance::VEHICLE);
+        let v = run(&mut tl, &[10.0, 10.1, 10.2, 40.0, 70.0, 100.0, 130.0]);
+        assert_eq!(v[3..5], [Verdict::Held, Verdict::Held]);
+        assert_eq!(
+            v[5],
+            Verdict::Jumped {
+                from: Some(10.2),
+                to: 40.0
+            }
+        );
+        assert_eq!(v[6], Verdict::Held);
+        // One stamp far ahead and then the old timeline: an outlier still.
+        let mut tl = Timeline::new(Tolerance::VEHICLE);
+        let v = run(&mut tl, &[10.0, 10.1, 10.2, 9e5, 10.3]);
+        assert_eq!(v[4], Verdict::Rejected { outliers: 1 });
+        // With the receiver's clock standing still, readings 30 s apart are not time passing.
+        let mut tl = Timeline::new(Tolerance::VEHICLE);
+        for r in [10.0, 10.1, 10.2] {
+            tl.observe(r, Some(0.0));
+        }
+        assert_eq!(tl.observe(40.0, Some(0.0)), Verdict::Held);
+        assert_eq!(
+            tl.observe(70.0, Some(0.0)),
+            Verdict::Replaced { outliers: 1 }
         );
     }
 
