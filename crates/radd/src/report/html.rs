@@ -94,16 +94,21 @@ pub fn alert_picks(rows: &[Judged], alert: &Alert, model: Option<&Model>) -> Vec
     }
 }
 
-/// The signals of an alert's section: its plots over the alert and a margin either side.
+/// The signals of an alert's section: its plots over the alert and a margin either side,
+/// within the flight (an alert at the log's end is not drawn against empty time).
 pub fn alert_signals(
     rows: &[Judged],
     alerts: &[Alert],
     alert: &Alert,
     model: Option<&Model>,
 ) -> Signals {
+    let first_t = rows.first().map_or(alert.onset, |j| j.row.t);
     let last_t = rows.last().map_or(alert.onset, |j| j.row.t);
     let (a, b) = alert_span(alert, last_t);
-    let span = (a - ALERT_MARGIN_S, b + ALERT_MARGIN_S);
+    let span = (
+        (a - ALERT_MARGIN_S).max(first_t),
+        (b + ALERT_MARGIN_S).min(last_t),
+    );
     let mut picks = alert_picks(rows, alert, model);
     picks.truncate(PLOTS_PER_ALERT);
     signals::between(

@@ -121,7 +121,81 @@ fn draw(
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.3))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend_corner(plot, (x0, x1), (y0, y1)))
         .draw()?;
     Ok(())
+}
+
+/// The corner where the legend hides the fewest of the plot's points, the upper right on a
+/// tie: an alert still open at a log's end (a crash) is drawn at the right edge. The box is
+/// taken as about a third of the plot wide and two fifths high, as a few series make it.
+fn legend_corner(plot: &Plot, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    const WIDE: f64 = 0.35;
+    const HIGH: f64 = 0.4;
+    let hidden = |right: bool, upper: bool| {
+        plot.series
+            .iter()
+            .flat_map(|s| &s.points)
+            .filter(|&&(x, y)| {
+                let fx = (x - x0) / (x1 - x0);
+                let fy = (y - y0) / (y1 - y0);
+                (if right { fx > 1.0 - WIDE } else { fx < WIDE })
+                    && (if upper { fy > 1.0 - HIGH } else { fy < HIGH })
+            })
+            .count()
+    };
+    [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, right, upper)| hidden(right, upper))
+    .map_or(SeriesLabelPosition::UpperRight, |(corner, _, _)| corner)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use radd_core::judge::signals::{PlotId, Series, Signal, Why};
+    use radd_core::telemetry::Field;
+
+    fn plot_of(points: Vec<(f64, f64)>) -> Plot {
+        Plot {
+            id: PlotId::Field(Field::Roll),
+            title: "roll".into(),
+            unit: "deg",
+            why: Why::Context,
+            series: vec![Series {
+                signal: Signal::Field(Field::Roll),
+                points,
+            }],
+            bounds: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_legend_goes_where_it_hides_the_fewest_points() {
+        let range = ((0.0, 100.0), (0.0, 10.0));
+        // Level at the bottom, then a climb to the top right (a flight's last seconds).
+        let climb: Vec<(f64, f64)> = (0..100)
+            .map(|t| {
+                (
+                    f64::from(t),
+                    if t < 80 { 1.0 } else { f64::from(t - 80) / 2.0 },
+                )
+            })
+            .collect();
+        assert_eq!(
+            legend_corner(&plot_of(climb), range.0, range.1),
+            SeriesLabelPosition::UpperLeft
+        );
+        // Nothing in either upper corner: the upper right.
+        let level: Vec<(f64, f64)> = (0..100).map(|t| (f64::from(t), 1.0)).collect();
+        assert_eq!(
+            legend_corner(&plot_of(level), range.0, range.1),
+            SeriesLabelPosition::UpperRight
+        );
+    }
 }
