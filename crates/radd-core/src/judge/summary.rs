@@ -296,7 +296,15 @@ fn suffixed(number: &str, suffix: &str) -> String {
 /// A value with its unit, as `shown`.
 pub fn with_unit(value: f64, unit: &str) -> String {
     let (v, suffix, decimals) = shown(value, unit);
-    suffixed(&format!("{v:.decimals$}"), suffix)
+    suffixed(&unsigned_zero(format!("{v:.decimals$}")), suffix)
+}
+
+/// "0" for a value that rounds to zero from below, not "-0".
+fn unsigned_zero(number: String) -> String {
+    match number.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => number,
+    }
 }
 
 /// The same with three significant digits: for a value so near its bound that the usual
@@ -306,26 +314,51 @@ fn with_unit_precise(value: f64, unit: &str) -> String {
     suffixed(&fmt_value(v), suffix)
 }
 
+/// A broken rule's value, its bound and how far past it the value is, as a person reads
+/// them (angles in degrees, every number with its unit), with the digits that tell the
+/// value from the bound: what the TUI's panes show beside the summary's words.
+pub struct Evidence {
+    pub value: String,
+    pub bound: String,
+    pub distance: String,
+}
+
+impl Evidence {
+    pub fn of(v: &Violation) -> Evidence {
+        // A subject that is no field is a time (a command waiting for its answer, a gap).
+        let unit = Field::from_name(&v.subject).map_or("s", |f| f.info().unit);
+        let (mut value, mut bound) = (with_unit(v.value, unit), with_unit(v.bound, unit));
+        if value == bound {
+            (value, bound) = (
+                with_unit_precise(v.value, unit),
+                with_unit_precise(v.bound, unit),
+            );
+        }
+        let mut distance = with_unit(v.distance, unit);
+        if distance == with_unit(0.0, unit) {
+            distance = with_unit_precise(v.distance, unit);
+        }
+        Evidence {
+            value,
+            bound,
+            distance,
+        }
+    }
+}
+
 /// "vibration z 0.9 m/s/s above 0.8 m/s/s": the field, its value and the bound it crossed.
 fn plain_violation(v: &Violation, field: Option<Field>) -> String {
-    let unit = field.map_or("s", |f| f.info().unit);
     let name = field
         .map_or(v.subject.as_str(), |f| f.name())
         .replace('_', " ");
     let dir = if v.value < v.bound { "below" } else { "above" };
-    let (mut value, mut bound) = (with_unit(v.value, unit), with_unit(v.bound, unit));
-    if value == bound {
-        (value, bound) = (
-            with_unit_precise(v.value, unit),
-            with_unit_precise(v.bound, unit),
-        );
-    }
+    let Evidence { value, bound, .. } = Evidence::of(v);
     format!("{name} {value} {dir} {bound}")
 }
 
 /// The finding in plain words, with the row's related values where they explain it.
 fn phrase(f: Field, v: &Violation, row: &Row) -> String {
-    let deg = |x: f64| format!("{:.0}°", x.to_degrees());
+    let deg = |x: f64| with_unit(x, "rad");
     match f {
         Field::MotorMax | Field::MotorSpread | Field::Throttle => {
             motor_phrase(row).unwrap_or_else(|| plain_violation(v, Some(f)))
@@ -599,6 +632,26 @@ mod tests {
                 "vibration z 90.0 m/s/s above 60.0 m/s/s",
             ]
         );
+    }
+
+    #[test]
+    fn evidence_reads_in_the_units_of_the_table() {
+        let e = Evidence::of(&Violation::of(
+            "roll_error",
+            -1.07,
+            -0.35,
+            Severity::Critical,
+        ));
+        assert_eq!((e.value, e.bound), ("-61°".into(), "-20°".into()));
+        assert_eq!(e.distance, "41°");
+        // Value and bound that round alike, and a distance that rounds to nothing, get the
+        // digits that tell them apart.
+        let e = Evidence::of(&Violation::of("throttle", 31.2, 31.0, Severity::Warning));
+        assert_eq!((e.value, e.bound), ("31.2 %".into(), "31 %".into()));
+        assert_eq!(e.distance, "0.2 %");
+        // Nothing rounds to "-0".
+        assert_eq!(with_unit(-0.002, "rad"), "0°");
+        assert_eq!(with_unit(-0.01, "m/s"), "0.0 m/s");
     }
 
     #[test]

@@ -9,7 +9,7 @@ use ratatui::widgets::{Block, Borders, Clear, Paragraph, Widget};
 
 use radd_core::judge::engine::NO_ENSEMBLE;
 use radd_core::judge::matrix::Cell;
-use radd_core::telemetry::Field;
+use radd_core::judge::summary::Evidence;
 use radd_core::text::sanitize;
 
 use super::details::{row_head, severity_name, wrap};
@@ -74,14 +74,6 @@ pub(super) fn draw_overlay(
 }
 
 /// The unit of a rule's subject, when it is a row field that has one.
-fn unit(subject: &str) -> String {
-    Field::from_name(subject)
-        .map(|f| f.info().unit)
-        .filter(|u| !u.is_empty() && *u != "-")
-        .map(|u| format!(" {u}"))
-        .unwrap_or_default()
-}
-
 /// The selected row in full: every broken rule with its sentence, value, bound and unit;
 /// every vote; the alert it belongs to; the autopilot's messages around it.
 pub(super) fn describe_lines(app: &App, theme: &Theme, width: u16) -> Vec<Line<'static>> {
@@ -124,7 +116,7 @@ pub(super) fn describe_lines(app: &App, theme: &Theme, width: u16) -> Vec<Line<'
     } else {
         out.push(heading(format!("broken rules ({})", d.violations.len())));
         for v in &d.violations {
-            let u = unit(&v.subject);
+            let e = Evidence::of(v);
             out.push(Line::from(vec![
                 Span::styled(format!("  {}", sanitize(&v.rule)), bold),
                 Span::styled(
@@ -134,11 +126,11 @@ pub(super) fn describe_lines(app: &App, theme: &Theme, width: u16) -> Vec<Line<'
             ]));
             out.push(Line::styled(
                 format!(
-                    "    {} {}{u}, bound {}{u}, off by {}{u}",
+                    "    {} {}, bound {}, off by {}",
                     sanitize(&v.subject),
-                    short(v.value),
-                    short(v.bound),
-                    short(v.distance)
+                    e.value,
+                    e.bound,
+                    e.distance
                 ),
                 base,
             ));

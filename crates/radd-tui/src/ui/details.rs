@@ -8,6 +8,7 @@ use ratatui::widgets::{Block, Borders, Paragraph, Widget};
 
 use radd_core::judge::engine::NO_ENSEMBLE;
 use radd_core::judge::matrix::{Cell, Judged};
+use radd_core::judge::summary::Evidence;
 use radd_core::text::sanitize;
 
 use crate::app::App;
@@ -147,15 +148,16 @@ fn lines(app: &App, theme: &Theme, width: u16, wide: bool) -> Vec<Line<'static>>
             theme.outcome(Cell::RuleBroken).add_modifier(Modifier::BOLD),
         ));
         for v in &d.violations {
+            let e = Evidence::of(v);
             let spans = vec![
                 Span::styled(format!("  {} ", sanitize(&v.rule)), bold),
                 Span::styled(
                     format!(
                         "{} {} vs bound {} (off by {})",
                         sanitize(&v.subject),
-                        short(v.value),
-                        short(v.bound),
-                        short(v.distance)
+                        e.value,
+                        e.bound,
+                        e.distance
                     ),
                     base,
                 ),

@@ -604,7 +604,9 @@ fn describe_view_shows_the_whole_row_at_80x24_and_60x15() {
             assert!(seen.contains(r.as_str()), "{w}x{h}: {r}\n{seen}");
         }
         for part in [
-            "bound 31.00 %",
+            "bound 31 %",
+            // Angles in degrees, as the table shows them.
+            "bound 20°",
             "model votes: 4 of 5 say anomaly",
             "alert 1 of 1 (window, warning)",
             "R-thr-lo ×",

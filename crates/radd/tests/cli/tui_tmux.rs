@@ -643,7 +643,7 @@ fn enter_describes_a_crash_row_with_every_broken_rule_at_80x24_and_60x15() {
             );
         }
         for v in &crash.decision.violations {
-            let bound = format!("bound {}", radd_tui::format::short(v.bound));
+            let bound = format!("bound {}", radd_core::judge::summary::Evidence::of(v).bound);
             assert!(
                 seen.contains(&bound),
                 "{w}x{h}: {bound} of {}:\n{seen}",
