@@ -660,7 +660,10 @@ impl<R: Read> DataFlashReader<R> {
         else {
             return;
         };
-        let by_declared = self.header_at(avail, declared) && !self.header_at(avail, formatted);
+        // A declared length shorter than a header would step nowhere.
+        let by_declared = declared >= HEADER_LEN
+            && self.header_at(avail, declared)
+            && !self.header_at(avail, formatted);
         let first_at = self.win.offset;
         let Some(f) = self.formats[ty as usize].as_mut() else {
             return;
@@ -1776,6 +1779,13 @@ mod tests {
                 .filter(|(_, w)| w != NO_UNITS)
                 .collect()
         };
+        let every_altitude_and_one_problem_at = |log: Vec<u8>, fmt_at: u64| {
+            assert_eq!(altitudes(log.clone()), [9.0, 9.5]);
+            let told = said(log);
+            assert_eq!(told.len(), 1, "{told:?}");
+            assert_eq!(told[0].0, Location::Byte(fmt_at));
+            told[0].1.clone()
+        };
         // ArduCopter 3.4 describes BAR3, which it writes as the longer BARO record, without
         // BARO's last column: the records carry 4 bytes the format does not name.
         let longer = |t_us: u64, alt: f32| {
@@ -1784,37 +1794,31 @@ mod tests {
             r
         };
         let (log, fmt_at, first_at) = log_of(23, &[longer(1_000_000, 9.0), longer(1_200_000, 9.5)]);
-        assert_eq!(altitudes(log.clone()), [9.0, 9.5]);
-        let told = said(log);
-        assert_eq!(told.len(), 1, "{told:?}");
-        assert_eq!(told[0].0, Location::Byte(fmt_at));
+        let told = every_altitude_and_one_problem_at(log, fmt_at);
         assert!(
-            told[0].1.contains("declares 23 bytes")
-                && told[0].1.contains("needs 19")
-                && told[0]
-                    .1
-                    .contains(&format!("23 bytes apart (the first at byte {first_at})")),
-            "{}",
-            told[0].1
+            told.contains("declares 23 bytes")
+                && told.contains("needs 19")
+                && told.contains(&format!("23 bytes apart (the first at byte {first_at})")),
+            "{told}"
         );
         // A length byte that lies: the records are laid out as the format says.
         let plain = |t_us: u64, alt: f32| rec(1, t_us, &f32s(&[10.0, alt]));
         let (log, fmt_at, _) = log_of(23, &[plain(1_000_000, 9.0), plain(1_200_000, 9.5)]);
-        assert_eq!(altitudes(log.clone()), [9.0, 9.5]);
-        let told = said(log);
-        assert_eq!(told.len(), 1, "{told:?}");
-        assert_eq!(told[0].0, Location::Byte(fmt_at));
-        assert!(
-            told[0].1.contains("as the format lays them out"),
-            "{}",
-            told[0].1
-        );
+        let told = every_altitude_and_one_problem_at(log, fmt_at);
+        assert!(told.contains("as the format lays them out"), "{told}");
         // Records shorter than their format: the columns past their end are not read.
         let shorter = |t_us: u64| rec(1, t_us, &f32s(&[10.0]));
         let (log, _, _) = log_of(15, &[shorter(1_000_000), shorter(1_200_000)]);
         assert!(altitudes(log.clone()).is_empty());
         let told = said(log);
         assert!(told[0].1.contains("do not fit (Alt)"), "{told:?}");
+        // A length byte of 0 would put the next header at the record's own, and a
+        // reader that believed it would step nowhere: the format's length, and the junk
+        // byte after the first record skipped.
+        let mut first = plain(1_000_000, 9.0);
+        first.push(0);
+        let (log, _, _) = log_of(0, &[first, plain(1_200_000, 9.5)]);
+        assert_eq!(altitudes(log), [9.0, 9.5]);
         // A type declared and never written: nothing to say.
         let (log, _, _) = log_of(23, &[]);
         assert_eq!(said(log), []);
