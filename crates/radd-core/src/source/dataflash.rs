@@ -292,6 +292,49 @@ fn subsystem_name(id: u8) -> Option<&'static str> {
         .copied()
 }
 
+/// An ERR record's code in words, with its severity: ArduPilot's `LogErrorCode`, whose
+/// values mean something else in each subsystem (`LogErrorSubsystem`, numbered from 1 as
+/// [`subsystem_name`] names them). Two subsystems log a number, not a code: the flight
+/// mode that could not be entered, and the EKF core that became primary.
+fn error_meaning(subsystem: u8, code: u8) -> (u8, String) {
+    const ERROR: u8 = 3;
+    const NOTICE: u8 = 5;
+    const INFO: u8 = 6;
+    let name = subsystem_name(subsystem).unwrap_or("");
+    // The failsafes, and the checks that log as one (a main loop locked up, the pilot's
+    // input lost).
+    let failsafe = name.starts_with("FAILSAFE_") || matches!(name, "CPU" | "PILOT_INPUT");
+    let text = |s: &str| s.to_string();
+    match (name, code) {
+        ("FLIGHT_MODE", mode) => (ERROR, format!("could not enter mode {mode}")),
+        ("EKF_PRIMARY", core) => (NOTICE, format!("core {core} now primary")),
+        ("EKFCHECK", 0) => (INFO, text("variance cleared")),
+        (_, 0) => (INFO, text("resolved")),
+        (_, 1) if failsafe => (ERROR, text("failsafe on")),
+        ("THRUST_LOSS_CHECK", 1) => (ERROR, text("potential thrust loss")),
+        ("CRASH_CHECK", 1) => (ERROR, text("crash")),
+        ("CRASH_CHECK", 2) => (ERROR, text("loss of control")),
+        ("MAIN", 1) => (ERROR, text("INS delay")),
+        ("INTERNAL_ERROR", 1) => (ERROR, text("internal errors detected")),
+        ("RADIO", 2) => (ERROR, text("late frame")),
+        ("FLIP", 2) => (ERROR, text("abandoned")),
+        ("TERRAIN", 2) => (ERROR, text("missing terrain data")),
+        ("NAVIGATION", 2) => (ERROR, text("failed to set destination")),
+        ("NAVIGATION", 3) => (ERROR, text("restarted RTL")),
+        ("NAVIGATION", 4) => (ERROR, text("failed to start circle")),
+        ("NAVIGATION", 5) => (ERROR, text("destination outside fence")),
+        ("NAVIGATION", 6) => (ERROR, text("RTL without rangefinder")),
+        ("PARACHUTES", 2) => (ERROR, text("too low to deploy")),
+        ("PARACHUTES", 3) => (ERROR, text("landed, not deployed")),
+        ("EKFCHECK", 2) => (ERROR, text("bad variance")),
+        ("BARO" | "GPS", 2) => (ERROR, text("glitch")),
+        ("BARO", 3) => (ERROR, text("bad depth")),
+        (_, 1) => (ERROR, text("failed to initialise")),
+        (_, 4) => (ERROR, text("unhealthy")),
+        (_, c) => (ERROR, format!("error code {c}")),
+    }
+}
+
 /// The vehicle type from the firmware banner the autopilot logs at start.
 pub fn vehicle_from_banner(text: &str) -> Option<MavType> {
     crate::vehicle::kind_of_banner(text).map(|(_, t)| t)
@@ -1236,11 +1279,7 @@ impl<R: Read> DataFlashReader<R> {
                     || format!("subsystem {sub}"),
                     std::string::ToString::to_string,
                 );
-                let (severity, what) = if code == 0 {
-                    (6, "resolved".to_string())
-                } else {
-                    (3, format!("error code {code}"))
-                };
+                let (severity, what) = error_meaning(sub, code);
                 samples.push(Sample::Text {
                     severity,
                     text: format!("ERR: {name}: {what}"),
@@ -1945,10 +1984,7 @@ mod tests {
                 }
             })
             .collect();
-        assert!(
-            texts.contains(&(3, "ERR: CRASH_CHECK: error code 1")),
-            "{texts:?}"
-        );
+        assert!(texts.contains(&(3, "ERR: CRASH_CHECK: crash")), "{texts:?}");
         assert!(
             texts.contains(&(6, "ERR: CRASH_CHECK: resolved")),
             "{texts:?}"
@@ -1997,6 +2033,15 @@ mod tests {
     fn subsystems_are_named_from_one() {
         assert_eq!(subsystem_name(1), Some("MAIN"));
         assert_eq!(subsystem_name(12), Some("CRASH_CHECK"));
+        assert_eq!(error_meaning(11, 2), (3, "glitch".into()));
+        assert_eq!(error_meaning(16, 2), (3, "bad variance".into()));
+        assert_eq!(error_meaning(7, 1), (3, "failsafe on".into()));
+        assert_eq!(error_meaning(7, 0), (6, "resolved".into()));
+        // Numbers, not codes: mode 0 is STABILIZE, core 0 the first EKF core.
+        assert_eq!(error_meaning(10, 0), (3, "could not enter mode 0".into()));
+        assert_eq!(error_meaning(24, 0), (5, "core 0 now primary".into()));
+        assert_eq!(error_meaning(3, 4), (3, "unhealthy".into()));
+        assert_eq!(error_meaning(200, 9), (3, "error code 9".into()));
         assert_eq!(subsystem_name(0), None);
     }
 
