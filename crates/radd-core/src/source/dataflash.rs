@@ -17,7 +17,7 @@ use std::fs::File;
 use std::io::{self, Read};
 use std::path::Path;
 
-use mavlink::dialects::ardupilotmega::MavType;
+use mavlink::dialects::ardupilotmega::{MavSeverity, MavType};
 
 use super::window::ByteWindow;
 use super::{Input, Source};
@@ -292,14 +292,16 @@ fn subsystem_name(id: u8) -> Option<&'static str> {
         .copied()
 }
 
+const ERROR: u8 = MavSeverity::MAV_SEVERITY_ERROR as u8;
+const NOTICE: u8 = MavSeverity::MAV_SEVERITY_NOTICE as u8;
+/// The severity of records that carry none (MSG, EV).
+const INFO: u8 = MavSeverity::MAV_SEVERITY_INFO as u8;
+
 /// An ERR record's code in words, with its severity: ArduPilot's `LogErrorCode`, whose
 /// values mean something else in each subsystem (`LogErrorSubsystem`, numbered from 1 as
 /// [`subsystem_name`] names them). Two subsystems log a number, not a code: the flight
 /// mode that could not be entered, and the EKF core that became primary.
 fn error_meaning(subsystem: u8, code: u8) -> (u8, String) {
-    const ERROR: u8 = 3;
-    const NOTICE: u8 = 5;
-    const INFO: u8 = 6;
     let name = subsystem_name(subsystem).unwrap_or("");
     // The failsafes, and the checks that log as one (a main loop locked up, the pilot's
     // input lost).
@@ -1223,7 +1225,7 @@ impl<R: Read> DataFlashReader<R> {
                             std::string::ToString::to_string,
                         );
                         samples.push(Sample::Text {
-                            severity: 6,
+                            severity: INFO,
                             text: format!("EV: {name}"),
                         });
                     }
@@ -1247,7 +1249,10 @@ impl<R: Read> DataFlashReader<R> {
                     } else if text.starts_with("Disarming motors") {
                         self.arming(t, false, ArmedBy::Text, false, &mut samples);
                     }
-                    samples.push(Sample::Text { severity: 6, text });
+                    samples.push(Sample::Text {
+                        severity: INFO,
+                        text,
+                    });
                 }
             }
             Special::Param => {
