@@ -122,7 +122,6 @@ struct DisputedLength {
     declared: usize,
     /// Byte offset of the FMT record.
     fmt_at: u64,
-    format: String,
 }
 
 /// What the mapping table takes from one message type (and instance), by column index.
@@ -716,6 +715,8 @@ impl<R: Read> DataFlashReader<R> {
         let Some(d) = f.disputed.take() else {
             return;
         };
+        // A known format string is its columns' kinds, one character each.
+        let format: String = f.columns.iter().map(|c| char::from(c.kind)).collect();
         let how = if by_declared {
             f.len = declared;
             let fits = f
@@ -744,8 +745,8 @@ impl<R: Read> DataFlashReader<R> {
             )
         };
         let what = format!(
-            "FMT for {} (type {ty}) declares {declared} bytes but its format \"{}\" needs {formatted}; {how}",
-            f.name, d.format
+            "FMT for {} (type {ty}) declares {declared} bytes but its format \"{format}\" needs {formatted}; {how}",
+            f.name
         );
         let ev = self.problem(d.fmt_at, what);
         self.pending.push_back(ev);
@@ -920,7 +921,6 @@ impl<R: Read> DataFlashReader<R> {
                         f.disputed = Some(DisputedLength {
                             declared: declared as usize,
                             fmt_at: at,
-                            format: format.clone(),
                         });
                     }
                 } else {
